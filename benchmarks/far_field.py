@@ -52,15 +52,12 @@ def bench_cell_list(sizes, phi=0.5, r_cut=4.0, repeats=5):
 
 
 def bare_nufft(plan: FarFieldPlan, x: np.ndarray):
-    """The FINUFFT work of one evaluation alone: fresh plans of the same size and options,
-    setpts on both, type 1 (one transform) and type 2 (two transforms)."""
-    shape = (plan.n_modes,) * 3
-    opts = dict(
-        eps=plan.nufft_eps,
-        nthreads=1,
-        upsampfac=1.25 if plan.nufft_eps >= 1e-9 else 2.0,
-        fftw=0 if plan.fftw_measure else 64,
-    )
+    """What FINUFFT alone would cost for the same Fourier sum (the previous implementation):
+    modes |m_i| <= m_max, eps = tol/10 (what it needed to meet tol), upsampfac 1.25,
+    FFTW_ESTIMATE, one thread: setpts on both plans, type 1 (one transform) and type 2 (two:
+    u_x + i u_y and u_z)."""
+    shape = (2 * plan.mesh.m_max + 1,) * 3
+    opts = dict(eps=plan.tol / 10, nthreads=1, upsampfac=1.25, fftw=64)
     t1 = finufft.Plan(1, shape, n_trans=1, isign=-1, **opts)
     t2 = finufft.Plan(2, shape, n_trans=2, isign=1, **opts)
     pts = [np.ascontiguousarray(2 * np.pi / plan.L * x[:, d]) for d in range(3)]
@@ -78,28 +75,30 @@ def bare_nufft(plan: FarFieldPlan, x: np.ndarray):
     return run
 
 
-def bench_far_field(sizes, phi=0.5, tol=1e-6, repeats=5, fftw_measure=False):
+def bench_far_field(sizes, phi=0.5, tol=1e-6, repeats=5):
     rng = np.random.default_rng(2)
-    fftw = "FFTW_MEASURE" if fftw_measure else "FFTW_ESTIMATE"
-    print(f"\nfar field (dip), phi = {phi}, tol = {tol}, FINUFFT 1 thread, {fftw}")
-    head = ("N", "L", "r_cut", "modes", "setup", "eval", "real", "NUFFT", "eval/NUFFT")
-    print("{:>7} {:>7} {:>6} {:>6} {:>9} {:>9} {:>9} {:>9} {:>10}".format(*head))
+    print(f"\nfar field (dip), phi = {phi}, tol = {tol}, one thread")
+    head = ("N", "L", "r_cut", "grid", "w", "setup", "eval", "real", "mesh", "FINUFFT", "eval/FI")
+    print("{:>7} {:>6} {:>6} {:>5} {:>3} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7}".format(*head))
     evals = {}
     for n in sizes:
         L = box_side(n, phi)
         x = rng.uniform(0, L, (n, 3))
         t0 = CLOCK()
-        plan = FarFieldPlan(n, L, "dip", tol, fftw_measure=fftw_measure)
+        plan = FarFieldPlan(n, L, "dip", tol)
         setup = CLOCK() - t0
         reps = repeats if n <= 10_000 else 3
+        xs = plan._sorted(x)[0]  # the mesh sees cell-sorted positions, as in evaluate
         t_eval = median_time(lambda plan=plan, x=x: plan.evaluate(x), reps)
-        t_nufft = median_time(bare_nufft(plan, x), reps)
+        t_mesh = median_time(lambda plan=plan, xs=xs: plan.fourier_part(xs), reps)
         t_real = median_time(lambda plan=plan, x=x: plan.real_part(x), reps)
+        t_nufft = median_time(bare_nufft(plan, xs), reps)
         evals[n] = t_eval
-        row = (n, L, plan.r_cut, plan.n_modes, setup * 1e3, t_eval * 1e3, t_real * 1e3)
+        row = (n, L, plan.r_cut, plan.mesh.grid_size, plan.mesh.w, setup * 1e3, t_eval * 1e3)
         print(
-            "{:>7} {:>7.1f} {:>6.2f} {:>6} {:>7.1f}ms {:>7.1f}ms {:>7.1f}ms".format(*row)
-            + f" {t_nufft * 1e3:>7.1f}ms {t_eval / t_nufft:>10.2f}"
+            "{:>7} {:>6.1f} {:>6.2f} {:>5} {:>3} {:>7.1f}ms {:>7.1f}ms".format(*row)
+            + f" {t_real * 1e3:>7.1f}ms {t_mesh * 1e3:>7.1f}ms {t_nufft * 1e3:>7.1f}ms"
+            + f" {t_eval / t_nufft:>7.2f}"
         )
     ns = sorted(evals)
     for a, b in zip(ns, ns[1:], strict=False):
@@ -130,9 +129,7 @@ def main():
     print(f"{platform.node()} {platform.machine()}, {time.ctime()}, {clock} time, medians")
     sizes = [1000, 10_000] if args.quick else [1000, 10_000, 100_000]
     bench_cell_list(sizes)
-    evals = {"FFTW_ESTIMATE": bench_far_field(sizes)}
-    evals["FFTW_MEASURE"] = bench_far_field(sizes, fftw_measure=True)
-    bench_direct(evals)
+    bench_direct({"spectral": bench_far_field(sizes)})
 
 
 if __name__ == "__main__":

@@ -8,18 +8,15 @@ with zero mean flow, split by `ewald_kernels` into a real-space and a Fourier-sp
   over an explicit ball of wave vectors, in float64; truncations erfc-small (about 1e-12 of the
   velocity scale). O(N^2); for N up to about 10^3.
 - `method="spectral"` (default): `FarFieldPlan`. Real space over the cell list (numba, kernel
-  evaluation fused with the accumulation); Fourier space by FINUFFT (Barnett, Magland & af
-  Klinteberg, SIAM J. Sci. Comput. 41, C479 (2019)): the structure factor
-  S(k) = sum_beta exp(-i k.x_beta) by one type-1 transform, then u = sum_k M(k) S(k)/V exp(i k.x)
-  at the particles by one type-2 transform with two components (u_x + i u_y, u_z: both real
-  fields in one complex transform). O(N log N).
+  evaluation fused with the accumulation); Fourier space by the particle mesh of
+  `particle_mesh.FourierMesh` (spread, one real FFT, three inverse real FFTs, interpolate).
+  O(N log N).
 """
 
 from __future__ import annotations
 
 import math
 
-import finufft
 import numpy as np
 from numba import njit
 
@@ -27,6 +24,7 @@ from dipsim.cell_list import cell_pairs, cell_sort, cells_per_side, check_box, c
 from dipsim.errors import InputError
 from dipsim.ewald_kernels import fourier, pair_velocity, smooth_table, tabulated_pair_velocity
 from dipsim.mechanisms import check_mechanism, lambda4_strength, stokes_dipole_strength
+from dipsim.particle_mesh import FourierMesh
 
 METHODS = ("spectral", "direct")
 
@@ -167,14 +165,8 @@ class FarFieldPlan:
 
     Parameters from tol: s = xi r_cut solves the real-space error model, k_max = 2 xi s_k the
     Fourier one; r_cut a fixed multiple of the mean spacing (cost balance, measured in
-    benchmarks/far_field.py), at most L/3, or L/2 for small N. FINUFFT plans are made once;
-    `evaluate` sets the points and runs one type-1 and one type-2 transform (two components:
-    u_x + i u_y and u_z).
-    FINUFFT runs on `nthreads` threads, default 1 (two were 3-5x slower on the shared 2-core
-    machine); fftw_measure plans the FFTs with FFTW_MEASURE: 0.4 s / 1 s / 8 s once at
-    N = 10^3 / 10^4 / 10^5 (FFTW keeps the wisdom in the process), then 10-30 % faster
-    evaluations, as it avoids slow FFT sizes; use it for runs. r_cut overrides the cut-off.
-    Memory: about 0.5 GB at N = 10^5, phi = 0.5, tol = 1e-6 (grids of n_modes^3, measured).
+    benchmarks/far_field.py), at most L/3, or L/2 for small N. The mesh (`mesh`, a
+    `particle_mesh.FourierMesh`) is made once. r_cut overrides the cut-off.
     """
 
     def __init__(
@@ -185,8 +177,6 @@ class FarFieldPlan:
         tol: float = 1e-6,
         *,
         r_cut: float | None = None,
-        fftw_measure: bool = False,
-        nthreads: int = 1,
     ):
         self.n = int(n)
         if self.n < 1:
@@ -195,7 +185,7 @@ class FarFieldPlan:
         self.tol = check_tol(tol)
         self.q, self.c = strengths(mechanism)
         self.mechanism = mechanism
-        s_real, s_fourier, eps = _parameters(self.tol)
+        s_real, s_fourier = _parameters(self.tol)
         spacing = (self.L**3 / self.n) ** (1.0 / 3.0)
         if r_cut is not None and not 0.0 < r_cut <= self.L / 2:
             raise InputError(f"r_cut: must lie in (0, L/2] = (0, {self.L / 2}], got {r_cut}")
@@ -207,35 +197,13 @@ class FarFieldPlan:
         self.xi = s_real / self.r_cut
         m_max = int(np.ceil(2.0 * self.xi * s_fourier * self.L / (2.0 * np.pi)))
         self.n_modes = 2 * m_max + 1  # odd: modes -m_max..m_max, every k with its -k
-        m = np.arange(-m_max, m_max + 1)
-        k = 2.0 * np.pi / self.L * np.stack(np.meshgrid(m, m, m, indexing="ij"), axis=-1)
-        mult = fourier(k, self.xi, self.q, self.c) / self.L**3
-        # u_x, u_y are real, so one transform of u_x + i u_y gives both (its spectrum is
-        # M_x S + i M_y S); u_z takes the second.
-        self._mult = np.stack([mult[..., 0] + 1j * mult[..., 1], mult[..., 2]])  # (2, M, M, M)
         table_size = int(np.ceil(1024 * (1e-6 / self.tol) ** 0.25))
         r_lo = min(1.0, 0.5 / self.xi)  # xi r_lo <= 0.5: no cancellation in free - real
         self._table = smooth_table(self.xi, self.q, self.c, r_lo, self.r_cut, table_size)
         reach = 2 if cells_per_side(self.L, self.r_cut, 2) > 1 else 1  # fewer candidate pairs
         self._m_cells = cells_per_side(self.L, self.r_cut, reach)
         self._cpairs, self._shifts = cell_pairs(self._m_cells, reach)
-        shape = (self.n_modes,) * 3
-        opts = dict(
-            eps=eps,
-            nthreads=int(nthreads),
-            modeord=0,
-            fftw=0 if fftw_measure else 64,  # FFTW_MEASURE or FFTW_ESTIMATE
-            upsampfac=1.25 if eps >= 1e-9 else 2.0,  # 1.25: 4x smaller FFTs (2.4x faster)
-        )
-        self.fftw_measure = bool(fftw_measure)
-        self._type1 = finufft.Plan(1, shape, n_trans=1, isign=-1, **opts)
-        self._type2 = finufft.Plan(2, shape, n_trans=2, isign=1, **opts)
-        # Buffers reused by every evaluation (fresh arrays of grid size cost page faults).
-        self._ones = np.ones(self.n, dtype=np.complex128)
-        self._s = np.empty(shape, dtype=np.complex128)
-        self._f = np.empty_like(self._mult)
-        self._u = np.empty((2, self.n), dtype=np.complex128)
-        self.nufft_eps = eps
+        self.mesh = FourierMesh(self.L, self.xi, self.q, self.c, m_max, self.tol)
 
     def evaluate(self, x) -> np.ndarray:
         """Far-field velocities (N, 3) at positions x (N, 3) (any real values: wrapped)."""
@@ -266,14 +234,7 @@ class FarFieldPlan:
 
     def fourier_part(self, x) -> np.ndarray:
         """Fourier-space sum alone (N, 3) at positions x in [0, L)^3."""
-        pts = (2.0 * np.pi / self.L) * x
-        px, py, pz = (np.ascontiguousarray(pts[:, d]) for d in range(3))
-        self._type1.setpts(px, py, pz)
-        self._type2.setpts(px, py, pz)
-        self._type1.execute(self._ones, out=self._s)
-        np.multiply(self._mult, self._s, out=self._f)
-        uxy, uz = self._type2.execute(self._f, out=self._u)
-        return np.stack([uxy.real, uxy.imag, uz.real], axis=1)
+        return self.mesh.evaluate(x)
 
 
 # Real-space cut-off: 4.5 mean spacings (L^3/N)^(1/3), near the cost balance of real and
@@ -299,14 +260,12 @@ def _gaussian_tail_root(amplitude: float, target: float) -> float:
 _REAL_TAIL, _FOURIER_TAIL = 1.7, 0.07
 
 
-def _parameters(tol: float) -> tuple[float, float, float]:
-    """(s_real, s_fourier, nufft eps) for a relative accuracy tol: the Fourier truncation and
-    the NUFFT get tol/10 each (FINUFFT's eps is relative to the transform, not to max |u|; at
-    eps = tol its error reached 30 tol in a sparse 5-particle box), the real-space truncation
-    tol/30 (its error grows when r_cut is short of 4.5 spacings, in small boxes)."""
+def _parameters(tol: float) -> tuple[float, float]:
+    """(s_real, s_fourier) for a relative accuracy tol: the Fourier truncation gets tol/10, the
+    real-space truncation tol/30 (its error grows when r_cut is short of 4.5 spacings, in small
+    boxes); the mesh's window error stays below about tol/3 (`particle_mesh.window`)."""
     budget = tol / 10
-    s_real = _gaussian_tail_root(_REAL_TAIL, budget / 3)
-    return s_real, _gaussian_tail_root(_FOURIER_TAIL, budget), budget
+    return _gaussian_tail_root(_REAL_TAIL, budget / 3), _gaussian_tail_root(_FOURIER_TAIL, budget)
 
 
 def far_field_velocities(x, L, mechanism: str = "dip", tol: float = 1e-6, method="spectral"):

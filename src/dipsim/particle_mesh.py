@@ -1,0 +1,250 @@
+"""Fourier-space Ewald sum by a particle mesh with an exponential-of-semicircle window.
+
+The Fourier part of the far field (SPEC section 4, `ewald_kernels.fourier`),
+
+    u(x_a) = (1/V) sum_(k != 0, |m_i| <= m_max) M(k) S(k) exp(i k.x_a),  S(k) = sum_b exp(-i k.x_b),
+
+is evaluated as in a type-1 / type-2 NUFFT pair (Barnett, Magland & af Klinteberg, SIAM J. Sci.
+Comput. 41, C479 (2019)), with the Ewald sum's own structure used to shrink the grid:
+
+1. spread unit strengths onto a P^3 grid with the separable window
+   phi(z) = exp(beta (sqrt(1 - (2z/w)^2) - 1)), |z| < w/2 grid spacings;
+2. one real-to-complex FFT gives S(k) phi_hat(k) (plus aliases);
+3. multiply by M(k) / (V phi_hat(k)^2) for |m_i| <= m_max, zero elsewhere;
+4. three complex-to-real FFTs give the velocity components on the grid, interpolated back to
+   the particles with the same window (so spreading and interpolation are adjoint: the velocity
+   sum is sum_k M(k) |S~(k)|^2 = 0 to round-off, M being odd).
+
+phi_hat is the window's Fourier transform (Gauss-Legendre quadrature). A general NUFFT must be
+accurate for every mode and so needs an upsampled grid (P >= 1.25 (2 m_max + 1)); here the
+multiplier M(k) decays like exp(-k^2 / 4 xi^2), so aliasing into modes near m_max is damped by
+the sum itself and P = 2 m_max + 2 suffices (rounded up to a 5-smooth size). The window width w
+and its shape beta come from tol (`window`): measured against the direct Ewald sum, see
+tests/test_particle_mesh.py and benchmarks/far_field.py.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.fft
+from numba import njit
+
+from dipsim.ewald_kernels import fourier
+
+
+def fft_size(n_min: int) -> int:
+    """Smallest even 5-smooth integer (2^a 3^b 5^c, a >= 1) >= n_min: sizes pocketfft is fast on."""
+    n = max(2, int(n_min) + int(n_min) % 2)
+    while True:
+        m = n
+        for f in (2, 3, 5):
+            while m % f == 0:
+                m //= f
+        if m == 1:
+            return n
+        n += 2
+
+
+# Window width w (grid points) and shape beta = _BETA_PER_POINT * w from the relative accuracy:
+# w = ceil(_W_PER_DIGIT * digits + _W_OFFSET), digits = -log10(tol). Chosen from the measured
+# error against the direct Ewald sum (hard spheres at phi 0.05-0.6, N 5-1000, tol 1e-3 - 1e-8;
+# docs/notes/particle-mesh.md): the window error then stays below tol/3. beta/w = 2.1 needed
+# the smallest w (1.9, 2.3, 2.5 were worse); upsampling the grid (1.25x-2x) did not lower w.
+_BETA_PER_POINT = 2.1
+_W_PER_DIGIT, _W_OFFSET = 1.25, 2.5
+_W_MAX = 16
+
+
+def window(tol: float) -> tuple[int, float]:
+    """(w, beta) of the exponential-of-semicircle window for relative accuracy tol."""
+    digits = -math.log10(tol)
+    w = min(_W_MAX, max(4, math.ceil(_W_PER_DIGIT * digits + _W_OFFSET)))
+    return w, _BETA_PER_POINT * w
+
+
+def window_transform(n: int, w: int, beta: float) -> np.ndarray:
+    """phi_hat(m) = int phi(z) exp(-2 pi i m z / n) dz for the FFT frequencies m of an n-grid
+    (real and even; Gauss-Legendre quadrature, exact to round-off for this smooth window)."""
+    t, g = np.polynomial.legendre.leggauss(2 * w + 40)
+    z = 0.5 * w * t
+    phi = np.exp(beta * (np.sqrt(1.0 - t * t) - 1.0))
+    m = np.fft.fftfreq(n, 1.0 / n)
+    return np.cos(2.0 * np.pi * np.outer(m, z) / n) @ (0.5 * w * g * phi)
+
+
+def window_polynomials(w: int, beta: float) -> np.ndarray:
+    """coef (D + 1, w): phi(k + delta - w/2) = sum_i coef[i, k] x^i with x = 2 delta - 1, for
+    delta in [0, 1) and grid points k < w (Chebyshev interpolation of degree D = w + 6, the
+    piecewise-polynomial window evaluation of FINUFFT); max error below 1e-11 (tested)."""
+    degree = w + 6
+    x = np.cos(np.pi * (np.arange(degree + 1) + 0.5) / (degree + 1))
+    z = np.arange(w)[None, :] + 0.5 * (x[:, None] + 1.0) - 0.5 * w
+    phi = np.exp(beta * (np.sqrt(np.maximum(1.0 - (2.0 * z / w) ** 2, 0.0)) - 1.0))
+    cheb = np.polynomial.chebyshev.chebfit(x, phi, degree)
+    coef = np.zeros((degree + 1, w))
+    for k in range(w):
+        power = np.polynomial.chebyshev.cheb2poly(cheb[:, k])
+        coef[: len(power), k] = power
+    return coef
+
+
+@njit(cache=True)
+def _window_weights(g, coef, start, weights):
+    """For each particle a and axis d: start[a, d] = j = ceil(g[a, d] - w/2) and the window
+    weights weights[a, d, k] = phi(j + k - g[a, d]), k < w (grid points j .. j + w - 1), by
+    Horner's rule in x = 2 delta - 1, delta = j - g[a, d] + w/2."""
+    w = coef.shape[1]
+    top = coef.shape[0] - 1
+    for a in range(g.shape[0]):
+        for d in range(3):
+            j = math.ceil(g[a, d] - 0.5 * w)
+            start[a, d] = j
+            x = 2.0 * (j - g[a, d] + 0.5 * w) - 1.0
+            out = weights[a, d]
+            for k in range(w):
+                out[k] = coef[top, k]
+            for i in range(top - 1, -1, -1):
+                for k in range(w):
+                    out[k] = out[k] * x + coef[i, k]
+
+
+@njit(cache=True, inline="always")
+def _row_offsets(start, a, n, m, pad, w, r0, r1):
+    """Flat offsets of the window's grid rows: axes 0 and 1 wrapped by index, axis 2 padded
+    (row length m, first grid point of the window at pad + start[a, 2])."""
+    for k in range(w):
+        r0[k] = ((start[a, 0] + k) % n) * n * m
+        r1[k] = ((start[a, 1] + k) % n) * m + pad + start[a, 2]
+
+
+@njit(cache=True)
+def _spread(start, weights, n, m, pad, grid):
+    """grid (flat, rows of length m) += phi phi phi for every particle (unit strengths)."""
+    w = weights.shape[2]
+    r0 = np.empty(w, np.int64)
+    r1 = np.empty(w, np.int64)
+    for a in range(start.shape[0]):
+        _row_offsets(start, a, n, m, pad, w, r0, r1)
+        w2 = weights[a, 2]
+        for k0 in range(w):
+            f0 = weights[a, 0, k0]
+            for k1 in range(w):
+                f = f0 * weights[a, 1, k1]
+                row = grid[r0[k0] + r1[k1] : r0[k0] + r1[k1] + w]
+                for k2 in range(w):
+                    row[k2] += f * w2[k2]
+
+
+@njit(cache=True)
+def _fold(grid, n, pad, out):
+    """out[..., j] = sum of the padded grid's entries at j, j + n, j - n (periodic wrap)."""
+    m = grid.shape[2]
+    for i0 in range(n):
+        for i1 in range(n):
+            for j in range(n):
+                out[i0, i1, j] = grid[i0, i1, pad + j]
+            for j in range(pad):
+                out[i0, i1, n - pad + j] += grid[i0, i1, j]
+            for j in range(pad + n, m):
+                out[i0, i1, j - pad - n] += grid[i0, i1, j]
+
+
+@njit(cache=True)
+def _pad_field(f, d, pad, out):
+    """out[i0, i1, pad + j, d] = f[i0, i1, j mod n] over the padded range of j."""
+    n = f.shape[0]
+    m = out.shape[2]
+    for i0 in range(n):
+        for i1 in range(n):
+            row = out[i0, i1]
+            src = f[i0, i1]
+            for j in range(pad):
+                row[j, d] = src[n - pad + j]
+            for j in range(n):
+                row[pad + j, d] = src[j]
+            for j in range(m - pad - n):
+                row[pad + n + j, d] = src[j]
+
+
+@njit(cache=True, fastmath=True)
+def _interpolate(start, weights, n, m, pad, fields, out):
+    """out[a, d] = sum over the window of phi phi phi fields[..., d]: the adjoint of `_spread`
+    (fields flat, rows of length m, the three components interleaved). fastmath lets LLVM
+    vectorize the row sums (1.5x); the result is still a fixed function of the input."""
+    w = weights.shape[2]
+    r0 = np.empty(w, np.int64)
+    r1 = np.empty(w, np.int64)
+    for a in range(start.shape[0]):
+        _row_offsets(start, a, n, m, pad, w, r0, r1)
+        w2 = weights[a, 2]
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        for k0 in range(w):
+            f0 = weights[a, 0, k0]
+            for k1 in range(w):
+                o = 3 * (r0[k0] + r1[k1])
+                row = fields[o : o + 3 * w]
+                t0 = 0.0
+                t1 = 0.0
+                t2 = 0.0
+                for k2 in range(w):
+                    c = w2[k2]
+                    t0 += c * row[3 * k2]
+                    t1 += c * row[3 * k2 + 1]
+                    t2 += c * row[3 * k2 + 2]
+                f = f0 * weights[a, 1, k1]
+                s0 += f * t0
+                s1 += f * t1
+                s2 += f * t2
+        out[a, 0] = s0
+        out[a, 1] = s1
+        out[a, 2] = s2
+
+
+class FourierMesh:
+    """Reusable particle-mesh plan for the Fourier part in a cubic box of side L.
+
+    xi: Ewald splitting parameter; (q, c): kernel strengths (`far_field.strengths`); m_max:
+    largest mode index kept per axis; tol: relative accuracy (sets the window). Memory: about
+    4 + 3 grids of P^3 doubles (P = grid_size)."""
+
+    def __init__(self, L: float, xi: float, q: float, c: float, m_max: int, tol: float):
+        self.L = float(L)
+        self.m_max = int(m_max)
+        self.w, self.beta = window(tol)
+        n = self.grid_size = fft_size(max(2 * self.m_max + 2, self.w + 1))
+        self._pad = self.w // 2 + 1
+        m = np.fft.fftfreq(n, 1.0 / n)
+        mr = m[: n // 2 + 1]
+        inv = 1.0 / window_transform(n, self.w, self.beta) ** 2
+        k = (2.0 * np.pi / self.L) * np.stack(np.meshgrid(m, m, mr, indexing="ij"), axis=-1)
+        keep = np.abs(k).max(axis=-1) <= (2.0 * np.pi / self.L) * (self.m_max + 0.5)
+        deconvolve = inv[:, None, None] * inv[None, :, None] * inv[None, None, : n // 2 + 1]
+        scale = np.where(keep, deconvolve, 0.0) * n**3 / self.L**3  # irfftn carries 1/n^3
+        mult = fourier(k, xi, q, c)  # (n, n, n/2 + 1, 3), purely imaginary
+        self._mult = [np.ascontiguousarray(mult[..., d] * scale) for d in range(3)]
+        m = n + 2 * self._pad + self.w  # padded length of axis 2
+        self._grid = np.zeros((n, n, m))
+        self._folded = np.empty((n, n, n))
+        self._fields = np.empty((n, n, m, 3))
+        self._coef = window_polynomials(self.w, self.beta)
+
+    def evaluate(self, x) -> np.ndarray:
+        """Fourier-part velocities (N, 3) at positions x (N, 3) in [0, L)^3."""
+        n, w, pad, m = self.grid_size, self.w, self._pad, self._grid.shape[2]
+        g = np.ascontiguousarray(x, dtype=np.float64) * (n / self.L)
+        start = np.empty((g.shape[0], 3), np.int64)
+        weights = np.empty((g.shape[0], 3, w))
+        _window_weights(g, self._coef, start, weights)
+        self._grid.fill(0.0)
+        _spread(start, weights, n, m, pad, self._grid.reshape(-1))
+        _fold(self._grid, n, pad, self._folded)
+        spectrum = scipy.fft.rfftn(self._folded)
+        for d, mult in enumerate(self._mult):
+            _pad_field(scipy.fft.irfftn(spectrum * mult, s=(n, n, n)), d, pad, self._fields)
+        u = np.empty((g.shape[0], 3))
+        _interpolate(start, weights, n, m, pad, self._fields.reshape(-1), u)
+        return u

@@ -1,0 +1,158 @@
+"""Particle-mesh Fourier sum: its pieces against brute force, the whole against the explicit
+mode sum it approximates, and the properties it must keep exactly (adjointness, grid shifts).
+
+The accuracy of the complete far field against the direct Ewald sum is in test_far_field.py."""
+
+import numpy as np
+import pytest
+
+from dipsim.ewald_kernels import fourier
+from dipsim.far_field import _parameters, strengths
+from dipsim.particle_mesh import (
+    FourierMesh,
+    _fold,
+    _interpolate,
+    _pad_field,
+    _spread,
+    _window_weights,
+    fft_size,
+    window,
+    window_polynomials,
+    window_transform,
+)
+
+
+def five_smooth(n):
+    for f in (2, 3, 5):
+        while n % f == 0:
+            n //= f
+    return n == 1
+
+
+@pytest.mark.parametrize("n_min", [1, 2, 7, 29, 31, 97, 121, 250, 1001])
+def test_fft_size_is_the_smallest_even_five_smooth_size(n_min):
+    n = fft_size(n_min)
+    assert n >= n_min and n % 2 == 0 and five_smooth(n)
+    assert not any(m % 2 == 0 and five_smooth(m) for m in range(max(2, n_min), n))
+
+
+def es(z, w, beta):
+    s = 1.0 - (2.0 * z / w) ** 2
+    return np.where(s > 0, np.exp(beta * (np.sqrt(np.maximum(s, 0.0)) - 1.0)), 0.0)
+
+
+@pytest.mark.parametrize("tol", [1e-3, 1e-6, 1e-8, 1e-10])
+def test_window_polynomials_reproduce_the_window(tol):
+    """Horner weights vs exp(beta (sqrt(1 - t^2) - 1)), relative to the peak weight 1: within
+    1 % of tol (the sqrt edge of the window, where phi ~ exp(-beta), limits the fit)."""
+    w, beta = window(tol)
+    delta = np.linspace(0.0, 1.0, 2001, endpoint=False)
+    g = np.stack([0.5 * w - delta] * 3, axis=1) + 5.0  # j = ceil(g - w/2) = 5 (delta > 0)
+    start = np.empty((len(g), 3), np.int64)
+    weights = np.empty((len(g), 3, w))
+    _window_weights(g, window_polynomials(w, beta), start, weights)
+    exact = es(start[:, :1] + np.arange(w)[None, :] - g[:, :1], w, beta)
+    assert np.abs(weights[:, 0] - exact).max() < max(tol / 100, 1e-13)
+    assert np.array_equal(start[:, 0], np.ceil(g[:, 0] - 0.5 * w).astype(np.int64))
+
+
+def test_window_transform_matches_a_fine_riemann_sum():
+    """phi_hat(m) = int phi(z) exp(-2 pi i m z / n) dz; the midpoint rule on 2^16 points of a
+    window whose ends vanish like exp(-beta) converges to ~1e-9 of phi_hat(0)."""
+    n, (w, beta) = 32, window(1e-6)
+    z = (np.arange(2**16) + 0.5) / 2**16 * w - 0.5 * w
+    m = np.fft.fftfreq(n, 1.0 / n)
+    ref = (np.cos(2 * np.pi * np.outer(m, z) / n) * es(z, w, beta)).sum(axis=1) * (w / 2**16)
+    got = window_transform(n, w, beta)
+    assert np.abs(got - ref).max() < 1e-9 * ref[0]
+
+
+def mesh_pieces(rng, n_grid=24, tol=1e-6, n=40):
+    w, beta = window(tol)
+    pad = w // 2 + 1
+    m = n_grid + 2 * pad + w
+    g = rng.uniform(0, n_grid, (n, 3))
+    start = np.empty((n, 3), np.int64)
+    weights = np.empty((n, 3, w))
+    _window_weights(g, window_polynomials(w, beta), start, weights)
+    return n_grid, w, pad, m, g, start, weights
+
+
+def test_spreading_matches_a_brute_force_periodic_sum(rng):
+    """grid[j] = sum_a prod_d phi(j_d - g_ad + n l_d) over images l (the window is shorter
+    than the grid, so one image at most contributes)."""
+    n_grid, w, pad, m, g, start, weights = mesh_pieces(rng)
+    padded = np.zeros((n_grid, n_grid, m))
+    _spread(start, weights, n_grid, m, pad, padded.reshape(-1))
+    grid = np.empty((n_grid,) * 3)
+    _fold(padded, n_grid, pad, grid)
+    beta = window(1e-6)[1]
+    j = np.arange(n_grid)
+    ref = np.zeros_like(grid)
+    for a in range(len(g)):
+        phi = []
+        for d in range(3):
+            z = (j[:, None] - g[a, d] + n_grid * np.arange(-1, 2)[None, :]).ravel()
+            phi.append(es(z, w, beta).reshape(n_grid, 3).sum(axis=1))
+        ref += np.einsum("i,j,k->ijk", *phi)
+    # each weight is within ~1e-9 of exact at tol 1e-6 (previous test); a product of three
+    assert np.abs(grid - ref).max() < 1e-8 * ref.max()
+
+
+def test_interpolation_is_the_adjoint_of_spreading(rng):
+    """sum_a (I f)_a = <f, S 1>: what makes the far-field velocity sum vanish exactly."""
+    n_grid, w, pad, m, g, start, weights = mesh_pieces(rng)
+    padded = np.zeros((n_grid, n_grid, m))
+    _spread(start, weights, n_grid, m, pad, padded.reshape(-1))
+    grid = np.empty((n_grid,) * 3)
+    _fold(padded, n_grid, pad, grid)
+    f = rng.normal(size=(3, n_grid, n_grid, n_grid))
+    fields = np.empty((n_grid, n_grid, m, 3))
+    for d in range(3):
+        _pad_field(f[d], d, pad, fields)
+    u = np.empty((len(g), 3))
+    _interpolate(start, weights, n_grid, m, pad, fields.reshape(-1), u)
+    lhs = u.sum(axis=0)
+    rhs = np.einsum("dijk,ijk->d", f, grid)
+    np.testing.assert_allclose(lhs, rhs, rtol=1e-12)
+
+
+def explicit_mode_sum(x, L, xi, q, c, m_max):
+    """(1/V) sum_(k != 0, |m_i| <= m_max) M(k) S(k) exp(i k.x_a), term by term."""
+    r = np.arange(-m_max, m_max + 1)
+    k = 2 * np.pi / L * np.stack(np.meshgrid(r, r, r, indexing="ij"), -1).reshape(-1, 3)
+    mult = fourier(k, xi, q, c)
+    phase = np.exp(1j * x @ k.T)  # (N, K)
+    s = phase.conj().sum(axis=0)
+    return ((phase * s) @ mult).real / L**3
+
+
+@pytest.mark.parametrize(("mechanism", "tol"), [("dip", 1e-4), ("icep", 1e-6), ("dep", 1e-8)])
+def test_mesh_matches_the_explicit_mode_sum(mechanism, tol, rng):
+    """The window's error, relative to the Fourier part's own scale, stays below tol/3 (the
+    share of the far-field error budget it is given). The mesh relies on M(k) being damped
+    at the mode cut-off (aliases land there), so m_max comes from the far field's rule."""
+    n, L, xi = 60, 12.0, 0.9
+    m_max = int(np.ceil(2 * xi * _parameters(tol)[1] * L / (2 * np.pi)))
+    q, c = strengths(mechanism)
+    x = rng.uniform(0, L, (n, 3))
+    ref = explicit_mode_sum(x, L, xi, q, c, m_max)
+    u = FourierMesh(L, xi, q, c, m_max, tol).evaluate(x)
+    assert np.abs(u - ref).max() < tol / 3 * np.abs(ref).max()
+
+
+def test_a_shift_by_whole_grid_spacings_changes_nothing_but_round_off(rng):
+    """Moving every particle by whole grid spacings permutes the grid: same velocities."""
+    L = 10.0
+    mesh = FourierMesh(L, 1.0, 1.125, -0.75, 10, 1e-6)
+    h = L / mesh.grid_size
+    x = rng.uniform(0, L, (30, 3))
+    u = mesh.evaluate(x)
+    v = mesh.evaluate(np.mod(x + h * np.array([3, -5, 7]), L))
+    np.testing.assert_allclose(v, u, rtol=0, atol=1e-12 * np.abs(u).max())
+
+
+def test_velocity_sum_vanishes_to_round_off(rng):
+    mesh = FourierMesh(15.0, 0.7, 1.125, -0.75, 12, 1e-6)
+    u = mesh.evaluate(rng.uniform(0, 15.0, (200, 3)))
+    assert np.abs(u.sum(axis=0)).max() < 1e-13 * len(u) * np.abs(u).max()
