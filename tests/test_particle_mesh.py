@@ -82,8 +82,8 @@ def test_spreading_matches_a_brute_force_periodic_sum(rng):
     """grid[j] = sum_a prod_d phi(j_d - g_ad + n l_d) over images l (the window is shorter
     than the grid, so one image at most contributes)."""
     n_grid, w, pad, m, g, start, weights = mesh_pieces(rng)
-    padded = np.zeros((n_grid, n_grid, m))
-    _spread(start, weights, n_grid, m, pad, padded.reshape(-1))
+    padded = np.zeros((3, n_grid, n_grid, m))  # three spreading chunks
+    _spread(start, weights, n_grid, m, pad, padded.reshape(3, -1))
     grid = np.empty((n_grid,) * 3)
     _fold(padded, n_grid, pad, grid)
     beta = window(1e-6)[1]
@@ -102,8 +102,8 @@ def test_spreading_matches_a_brute_force_periodic_sum(rng):
 def test_interpolation_is_the_adjoint_of_spreading(rng):
     """sum_a (I f)_a = <f, S 1>: what makes the far-field velocity sum vanish exactly."""
     n_grid, w, pad, m, g, start, weights = mesh_pieces(rng)
-    padded = np.zeros((n_grid, n_grid, m))
-    _spread(start, weights, n_grid, m, pad, padded.reshape(-1))
+    padded = np.zeros((3, n_grid, n_grid, m))  # three spreading chunks
+    _spread(start, weights, n_grid, m, pad, padded.reshape(3, -1))
     grid = np.empty((n_grid,) * 3)
     _fold(padded, n_grid, pad, grid)
     f = rng.normal(size=(3, n_grid, n_grid, n_grid))
@@ -156,3 +156,12 @@ def test_velocity_sum_vanishes_to_round_off(rng):
     mesh = FourierMesh(15.0, 0.7, 1.125, -0.75, 12, 1e-6)
     u = mesh.evaluate(rng.uniform(0, 15.0, (200, 3)))
     assert np.abs(u.sum(axis=0)).max() < 1e-13 * len(u) * np.abs(u).max()
+
+
+def test_results_do_not_depend_on_the_thread_count(rng):
+    """Bitwise: a run resumed with another thread count must continue the same trajectory
+    (fixed spreading chunks, one fixed operation sequence per particle)."""
+    x = rng.uniform(0, 15.0, (500, 3))
+    u1 = FourierMesh(15.0, 0.7, 1.125, -0.75, 12, 1e-6, nthreads=1).evaluate(x)
+    u2 = FourierMesh(15.0, 0.7, 1.125, -0.75, 12, 1e-6, nthreads=2).evaluate(x)
+    assert np.array_equal(u1, u2)

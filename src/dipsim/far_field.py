@@ -166,7 +166,8 @@ class FarFieldPlan:
     Parameters from tol: s = xi r_cut solves the real-space error model, k_max = 2 xi s_k the
     Fourier one; r_cut a fixed multiple of the mean spacing (cost balance, measured in
     benchmarks/far_field.py), at most L/3, or L/2 for small N. The mesh (`mesh`, a
-    `particle_mesh.FourierMesh`) is made once. r_cut overrides the cut-off.
+    `particle_mesh.FourierMesh`) is made once. r_cut overrides the cut-off; nthreads: threads
+    for the mesh (the velocities are bitwise the same for any number).
     """
 
     def __init__(
@@ -177,6 +178,7 @@ class FarFieldPlan:
         tol: float = 1e-6,
         *,
         r_cut: float | None = None,
+        nthreads: int = 1,
     ):
         self.n = int(n)
         if self.n < 1:
@@ -203,7 +205,9 @@ class FarFieldPlan:
         reach = 2 if cells_per_side(self.L, self.r_cut, 2) > 1 else 1  # fewer candidate pairs
         self._m_cells = cells_per_side(self.L, self.r_cut, reach)
         self._cpairs, self._shifts = cell_pairs(self._m_cells, reach)
-        self.mesh = FourierMesh(self.L, self.xi, self.q, self.c, m_max, self.tol)
+        if int(nthreads) < 1:
+            raise InputError(f"nthreads: must be a positive integer, got {nthreads}")
+        self.mesh = FourierMesh(self.L, self.xi, self.q, self.c, m_max, self.tol, int(nthreads))
 
     def evaluate(self, x) -> np.ndarray:
         """Far-field velocities (N, 3) at positions x (N, 3) (any real values: wrapped)."""

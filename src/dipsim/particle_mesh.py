@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 import scipy.fft
-from numba import njit
+from numba import njit, prange, set_num_threads
 
 from dipsim.ewald_kernels import fourier
 
@@ -90,14 +90,14 @@ def window_polynomials(w: int, beta: float) -> np.ndarray:
     return coef
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _window_weights(g, coef, start, weights):
     """For each particle a and axis d: start[a, d] = j = ceil(g[a, d] - w/2) and the window
     weights weights[a, d, k] = phi(j + k - g[a, d]), k < w (grid points j .. j + w - 1), by
     Horner's rule in x = 2 delta - 1, delta = j - g[a, d] + w/2."""
     w = coef.shape[1]
     top = coef.shape[0] - 1
-    for a in range(g.shape[0]):
+    for a in prange(g.shape[0]):
         for d in range(3):
             j = math.ceil(g[a, d] - 0.5 * w)
             start[a, d] = j
@@ -119,44 +119,53 @@ def _row_offsets(start, a, n, m, pad, w, r0, r1):
         r1[k] = ((start[a, 1] + k) % n) * m + pad + start[a, 2]
 
 
-@njit(cache=True)
-def _spread(start, weights, n, m, pad, grid):
-    """grid (flat, rows of length m) += phi phi phi for every particle (unit strengths)."""
+@njit(cache=True, parallel=True)
+def _spread(start, weights, n, m, pad, grids):
+    """grids[c] (flat, rows of length m) += phi phi phi for the particles of chunk c (unit
+    strengths). The chunks are fixed (not per thread), so the sum does not depend on the
+    number of threads; `_fold` adds them up in order."""
     w = weights.shape[2]
-    r0 = np.empty(w, np.int64)
-    r1 = np.empty(w, np.int64)
-    for a in range(start.shape[0]):
-        _row_offsets(start, a, n, m, pad, w, r0, r1)
-        w2 = weights[a, 2]
-        for k0 in range(w):
-            f0 = weights[a, 0, k0]
-            for k1 in range(w):
-                f = f0 * weights[a, 1, k1]
-                row = grid[r0[k0] + r1[k1] : r0[k0] + r1[k1] + w]
-                for k2 in range(w):
-                    row[k2] += f * w2[k2]
+    n_chunks = grids.shape[0]
+    for c in prange(n_chunks):
+        grid = grids[c]
+        r0 = np.empty(w, np.int64)
+        r1 = np.empty(w, np.int64)
+        for a in range(c * start.shape[0] // n_chunks, (c + 1) * start.shape[0] // n_chunks):
+            _row_offsets(start, a, n, m, pad, w, r0, r1)
+            w2 = weights[a, 2]
+            for k0 in range(w):
+                f0 = weights[a, 0, k0]
+                for k1 in range(w):
+                    f = f0 * weights[a, 1, k1]
+                    row = grid[r0[k0] + r1[k1] : r0[k0] + r1[k1] + w]
+                    for k2 in range(w):
+                        row[k2] += f * w2[k2]
 
 
-@njit(cache=True)
-def _fold(grid, n, pad, out):
-    """out[..., j] = sum of the padded grid's entries at j, j + n, j - n (periodic wrap)."""
-    m = grid.shape[2]
-    for i0 in range(n):
+@njit(cache=True, parallel=True)
+def _fold(grids, n, pad, out):
+    """out[..., j] = sum over chunks (in order) of the padded entries at j, j + n, j - n."""
+    m = grids.shape[3]
+    for i0 in prange(n):
         for i1 in range(n):
-            for j in range(n):
-                out[i0, i1, j] = grid[i0, i1, pad + j]
-            for j in range(pad):
-                out[i0, i1, n - pad + j] += grid[i0, i1, j]
-            for j in range(pad + n, m):
-                out[i0, i1, j - pad - n] += grid[i0, i1, j]
+            o = out[i0, i1]
+            o[:] = 0.0
+            for c in range(grids.shape[0]):
+                g = grids[c, i0, i1]
+                for j in range(n):
+                    o[j] += g[pad + j]
+                for j in range(pad):
+                    o[n - pad + j] += g[j]
+                for j in range(pad + n, m):
+                    o[j - pad - n] += g[j]
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _pad_field(f, d, pad, out):
     """out[i0, i1, pad + j, d] = f[i0, i1, j mod n] over the padded range of j."""
     n = f.shape[0]
     m = out.shape[2]
-    for i0 in range(n):
+    for i0 in prange(n):
         for i1 in range(n):
             row = out[i0, i1]
             src = f[i0, i1]
@@ -168,52 +177,65 @@ def _pad_field(f, d, pad, out):
                 row[pad + n + j, d] = src[j]
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, parallel=True, fastmath=True)
 def _interpolate(start, weights, n, m, pad, fields, out):
     """out[a, d] = sum over the window of phi phi phi fields[..., d]: the adjoint of `_spread`
     (fields flat, rows of length m, the three components interleaved). fastmath lets LLVM
-    vectorize the row sums (1.5x); the result is still a fixed function of the input."""
+    vectorize the row sums (1.5x); each particle's sum is one fixed sequence of operations,
+    whatever the number of threads."""
     w = weights.shape[2]
-    r0 = np.empty(w, np.int64)
-    r1 = np.empty(w, np.int64)
-    for a in range(start.shape[0]):
-        _row_offsets(start, a, n, m, pad, w, r0, r1)
-        w2 = weights[a, 2]
-        s0 = 0.0
-        s1 = 0.0
-        s2 = 0.0
-        for k0 in range(w):
-            f0 = weights[a, 0, k0]
-            for k1 in range(w):
-                o = 3 * (r0[k0] + r1[k1])
-                row = fields[o : o + 3 * w]
-                t0 = 0.0
-                t1 = 0.0
-                t2 = 0.0
-                for k2 in range(w):
-                    c = w2[k2]
-                    t0 += c * row[3 * k2]
-                    t1 += c * row[3 * k2 + 1]
-                    t2 += c * row[3 * k2 + 2]
-                f = f0 * weights[a, 1, k1]
-                s0 += f * t0
-                s1 += f * t1
-                s2 += f * t2
-        out[a, 0] = s0
-        out[a, 1] = s1
-        out[a, 2] = s2
+    n_part = start.shape[0]
+    n_blocks = (n_part + 63) // 64
+    for blk in prange(n_blocks):
+        r0 = np.empty(w, np.int64)
+        r1 = np.empty(w, np.int64)
+        for a in range(64 * blk, min(64 * blk + 64, n_part)):
+            _row_offsets(start, a, n, m, pad, w, r0, r1)
+            w2 = weights[a, 2]
+            s0 = 0.0
+            s1 = 0.0
+            s2 = 0.0
+            for k0 in range(w):
+                f0 = weights[a, 0, k0]
+                for k1 in range(w):
+                    o = 3 * (r0[k0] + r1[k1])
+                    row = fields[o : o + 3 * w]
+                    t0 = 0.0
+                    t1 = 0.0
+                    t2 = 0.0
+                    for k2 in range(w):
+                        c = w2[k2]
+                        t0 += c * row[3 * k2]
+                        t1 += c * row[3 * k2 + 1]
+                        t2 += c * row[3 * k2 + 2]
+                    f = f0 * weights[a, 1, k1]
+                    s0 += f * t0
+                    s1 += f * t1
+                    s2 += f * t2
+            out[a, 0] = s0
+            out[a, 1] = s1
+            out[a, 2] = s2
+
+
+# Spreading chunks: fixed, so results are bitwise the same for any number of threads (up to
+# this many threads share the spreading; each chunk has its own padded grid).
+SPREAD_CHUNKS = 4
 
 
 class FourierMesh:
     """Reusable particle-mesh plan for the Fourier part in a cubic box of side L.
 
     xi: Ewald splitting parameter; (q, c): kernel strengths (`far_field.strengths`); m_max:
-    largest mode index kept per axis; tol: relative accuracy (sets the window). Memory: about
-    4 + 3 grids of P^3 doubles (P = grid_size)."""
+    largest mode index kept per axis; tol: relative accuracy (sets the window); nthreads:
+    threads for the window work and the FFTs (results do not depend on it). Memory: about
+    SPREAD_CHUNKS + 6 grids of P^3 doubles (P = grid_size)."""
 
-    def __init__(self, L: float, xi: float, q: float, c: float, m_max: int, tol: float):
+    def __init__(
+        self, L: float, xi: float, q: float, c: float, m_max: int, tol: float, nthreads: int = 1
+    ):
         self.L = float(L)
         self.m_max = int(m_max)
+        self.nthreads = int(nthreads)
         self.w, self.beta = window(tol)
         n = self.grid_size = fft_size(max(2 * self.m_max + 2, self.w + 1))
         self._pad = self.w // 2 + 1
@@ -227,24 +249,26 @@ class FourierMesh:
         mult = fourier(k, xi, q, c)  # (n, n, n/2 + 1, 3), purely imaginary
         self._mult = [np.ascontiguousarray(mult[..., d] * scale) for d in range(3)]
         m = n + 2 * self._pad + self.w  # padded length of axis 2
-        self._grid = np.zeros((n, n, m))
+        self._grids = np.zeros((SPREAD_CHUNKS, n, n, m))
         self._folded = np.empty((n, n, n))
         self._fields = np.empty((n, n, m, 3))
         self._coef = window_polynomials(self.w, self.beta)
 
     def evaluate(self, x) -> np.ndarray:
         """Fourier-part velocities (N, 3) at positions x (N, 3) in [0, L)^3."""
-        n, w, pad, m = self.grid_size, self.w, self._pad, self._grid.shape[2]
+        set_num_threads(self.nthreads)
+        n, w, pad, m = self.grid_size, self.w, self._pad, self._grids.shape[3]
         g = np.ascontiguousarray(x, dtype=np.float64) * (n / self.L)
         start = np.empty((g.shape[0], 3), np.int64)
         weights = np.empty((g.shape[0], 3, w))
         _window_weights(g, self._coef, start, weights)
-        self._grid.fill(0.0)
-        _spread(start, weights, n, m, pad, self._grid.reshape(-1))
-        _fold(self._grid, n, pad, self._folded)
-        spectrum = scipy.fft.rfftn(self._folded)
+        self._grids.fill(0.0)
+        _spread(start, weights, n, m, pad, self._grids.reshape(SPREAD_CHUNKS, -1))
+        _fold(self._grids, n, pad, self._folded)
+        spectrum = scipy.fft.rfftn(self._folded, workers=self.nthreads)
         for d, mult in enumerate(self._mult):
-            _pad_field(scipy.fft.irfftn(spectrum * mult, s=(n, n, n)), d, pad, self._fields)
+            field = scipy.fft.irfftn(spectrum * mult, s=(n, n, n), workers=self.nthreads)
+            _pad_field(field, d, pad, self._fields)
         u = np.empty((g.shape[0], 3))
         _interpolate(start, weights, n, m, pad, self._fields.reshape(-1), u)
         return u
