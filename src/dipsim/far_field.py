@@ -7,8 +7,8 @@ with zero mean flow, split by `ewald_kernels` into a real-space and a Fourier-sp
 - `method="direct"`: the reference. Real space over all pairs and enough images, Fourier space
   over an explicit ball of wave vectors, in float64; truncations erfc-small (about 1e-12 of the
   velocity scale). O(N^2); for N up to about 10^3.
-- `method="spectral"` (default): `FarFieldPlan`. Real space over the cell list (numba, kernel
-  evaluation fused with the accumulation); Fourier space by FINUFFT (Barnett, Magland & af
+- `method="spectral"` (default): `FarFieldPlan`. Real space by `ewald_real.RealSpaceSum`
+  (vectorized pair sum over a cell list); Fourier space by FINUFFT (Barnett, Magland & af
   Klinteberg, SIAM J. Sci. Comput. 41, C479 (2019)): the structure factor
   S(k) = sum_beta exp(-i k.x_beta) by one type-1 transform, then u = sum_k M(k) S(k)/V exp(i k.x)
   at the particles by one type-2 transform with two components (u_x + i u_y, u_z: both real
@@ -23,9 +23,10 @@ import finufft
 import numpy as np
 from numba import njit
 
-from dipsim.cell_list import cell_pairs, cell_sort, cells_per_side, check_box, check_positions
+from dipsim.cell_list import check_box, check_positions
 from dipsim.errors import InputError
-from dipsim.ewald_kernels import fourier, pair_velocity, smooth_table, tabulated_pair_velocity
+from dipsim.ewald_kernels import fourier, pair_velocity
+from dipsim.ewald_real import RealSpaceSum
 from dipsim.mechanisms import check_mechanism, lambda4_strength, stokes_dipole_strength
 
 METHODS = ("spectral", "direct")
@@ -116,52 +117,6 @@ def direct_velocities(x, L: float, q: float, c: float, xi: float | None = None) 
 # --- spectral plan --------------------------------------------------------------------------
 
 
-@njit(cache=True)
-def _real_cells(xs, start, cpairs, shifts, L, rc2, xi, q, c, s_lo, inv_h, coef, u):
-    """Real-space sum over pairs closer than sqrt(rc2), in cell order; u[a] += K, u[b] -= K.
-    The kernel comes from the smooth-part table; pairs closer than sqrt(s_lo) exactly."""
-    one_cell = cpairs.shape[0] == 1
-    half = 0.5 * L
-    for p in range(cpairs.shape[0]):
-        c1 = cpairs[p, 0]
-        c2 = cpairs[p, 1]
-        s0 = shifts[p, 0] * L
-        s1 = shifts[p, 1] * L
-        s2 = shifts[p, 2] * L
-        for a in range(start[c1], start[c1 + 1]):
-            xa0 = xs[a, 0] - s0
-            xa1 = xs[a, 1] - s1
-            xa2 = xs[a, 2] - s2
-            u0 = 0.0
-            u1 = 0.0
-            u2 = 0.0
-            b0 = a + 1 if c1 == c2 else start[c2]
-            for b in range(b0, start[c2 + 1]):
-                d0 = xa0 - xs[b, 0]
-                d1 = xa1 - xs[b, 1]
-                d2 = xa2 - xs[b, 2]
-                if one_cell:  # minimum image of |d| < L, branch-free
-                    d0 -= L * ((d0 > half) - (d0 < -half))
-                    d1 -= L * ((d1 > half) - (d1 < -half))
-                    d2 -= L * ((d2 > half) - (d2 < -half))
-                r2 = d0 * d0 + d1 * d1 + d2 * d2
-                if r2 >= rc2:
-                    continue
-                if r2 >= s_lo:
-                    v0, v1, v2 = tabulated_pair_velocity(d0, d1, d2, r2, q, c, s_lo, inv_h, coef)
-                else:
-                    v0, v1, v2 = pair_velocity(d0, d1, d2, math.sqrt(r2), xi, q, c)
-                u0 += v0
-                u1 += v1
-                u2 += v2
-                u[b, 0] -= v0
-                u[b, 1] -= v1
-                u[b, 2] -= v2
-            u[a, 0] += u0
-            u[a, 1] += u1
-            u[a, 2] += u2
-
-
 class FarFieldPlan:
     """Reusable set-up of the spectral far field for n particles in a cubic box of side L.
 
@@ -213,12 +168,7 @@ class FarFieldPlan:
         # u_x, u_y are real, so one transform of u_x + i u_y gives both (its spectrum is
         # M_x S + i M_y S); u_z takes the second.
         self._mult = np.stack([mult[..., 0] + 1j * mult[..., 1], mult[..., 2]])  # (2, M, M, M)
-        table_size = int(np.ceil(1024 * (1e-6 / self.tol) ** 0.25))
-        r_lo = min(1.0, 0.5 / self.xi)  # xi r_lo <= 0.5: no cancellation in free - real
-        self._table = smooth_table(self.xi, self.q, self.c, r_lo, self.r_cut, table_size)
-        reach = 2 if cells_per_side(self.L, self.r_cut, 2) > 1 else 1  # fewer candidate pairs
-        self._m_cells = cells_per_side(self.L, self.r_cut, reach)
-        self._cpairs, self._shifts = cell_pairs(self._m_cells, reach)
+        self._real = RealSpaceSum(self.n, self.L, self.r_cut, self.xi, self.q, self.c, self.tol)
         shape = (self.n_modes,) * 3
         opts = dict(
             eps=eps,
@@ -239,30 +189,12 @@ class FarFieldPlan:
 
     def evaluate(self, x) -> np.ndarray:
         """Far-field velocities (N, 3) at positions x (N, 3) (any real values: wrapped)."""
-        xs, order, start = self._sorted(x)
-        u = np.empty((self.n, 3))
-        u[order] = self._real_sorted(xs, start) + self.fourier_part(xs)
-        return u
+        u = self.real_part(x)
+        return u + self.fourier_part(np.mod(x, self.L))
 
     def real_part(self, x) -> np.ndarray:
-        """Real-space sum alone (N, 3) (for benchmarks and tests)."""
-        xs, order, start = self._sorted(x)
-        u = np.empty((self.n, 3))
-        u[order] = self._real_sorted(xs, start)
-        return u
-
-    def _sorted(self, x):
-        x = check_positions(x)
-        if x.shape[0] != self.n:
-            raise InputError(f"x: plan made for {self.n} particles, got {x.shape[0]}")
-        return cell_sort(x, self.L, self._m_cells)
-
-    def _real_sorted(self, xs, start) -> np.ndarray:
-        u = np.zeros((self.n, 3))
-        rc2 = self.r_cut * self.r_cut
-        args = (self.L, rc2, self.xi, self.q, self.c, *self._table, u)
-        _real_cells(xs, start, self._cpairs, self._shifts, *args)
-        return u
+        """Real-space sum alone (N, 3) (`ewald_real.RealSpaceSum`)."""
+        return self._real.evaluate(x)
 
     def fourier_part(self, x) -> np.ndarray:
         """Fourier-space sum alone (N, 3) at positions x in [0, L)^3."""
