@@ -5,13 +5,12 @@
 with K_xi the real-space kernel of `ewald_kernels` (`pair_velocity`, the erfc form). Design
 (measured in benchmarks/far_field.py, notes in docs/notes/realspace.md):
 
-- Kernel without tables or library calls, so that LLVM vectorizes the inner loop (4 doubles
-  per AVX2 instruction): exp(-x^2) from the Taylor polynomial of exp(-x^2/64) raised to the
-  64th power (six squarings), erfc(x) = exp(-x^2) erfcx(x) with erfcx(x) (K + x) a degree-16
-  polynomial in z = (K - x)/(K + x), K = 4 (the rational variable of Weideman, SIAM
-  J. Numer. Anal. 31, 1497 (1994)), a least-squares Chebyshev fit on 0 <= x <= 8 (relative
-  error 1e-14, tests/test_ewald_real.py checks it against math.erfc). One square root and one
-  division per pair.
+- Kernel without tables or library calls, so that LLVM vectorizes it (4 doubles per AVX2
+  instruction): exp(-x^2) from a degree-12 polynomial for exp(-x^2/64) squared six times;
+  erfc(x) = exp(-x^2) erfcx(x), erfcx(x) (K + x) a degree-12 polynomial in z = (K - x)/(K + x),
+  K = 4 (the rational variable of Weideman, SIAM J. Numer. Anal. 31, 1497 (1994)), fitted on
+  0 <= x <= 8 (erfc to 7e-15 absolute; tests/test_ewald_real.py checks both against math).
+  One square root and one division per pair.
 - Positions sorted by cell (cells of side >= r_cut/k, z fastest) in structure-of-arrays form.
   Every cell visits "segments": runs of consecutive cells of one column (the same x, y cell
   index, consecutive z) of the half-stencil of cells closer than r_cut, so each unordered pair
@@ -19,8 +18,9 @@ with K_xi the real-space kernel of `ewald_kernels` (`pair_velocity`, the erfc fo
   wrap around the box as often as needed (image shifts), so any r_cut <= L/2 works; for dense
   all-pairs cases a minimum-image loop over b > a is used instead. The cell size (k) or
   all-pairs is chosen by a cost model (candidate pairs + a per-segment overhead).
-- Each pair is evaluated once, added to u_a and subtracted from u_b (exactly antisymmetric);
-  the inner loop evaluates all candidates of its range and masks those at r >= r_cut.
+- Per particle a, the pairs closer than r_cut are first collected (branch-free) into buffers
+  of separations, then evaluated in one vectorized loop; each is added to u_a and subtracted
+  from u_b (exactly antisymmetric, so sum u = 0 to round-off).
 
 The result depends on x alone (no state is kept between calls), bitwise for a given machine and
 build: the sort, the segment order and the loop order are fixed by x.
@@ -42,36 +42,47 @@ _FAST = {"reassoc", "contract", "arcp", "nsz", "nnan"}
 _SQRT_PI = math.sqrt(math.pi)
 _ERFCX_K = 4.0
 _X_MAX = 8.0  # the fit range of erfcx; beyond it exp(-x^2) < 1e-27
-# erfcx(x) (K + x) = sum_k _ERFCX[k] z^k, z = (K - x)/(K + x), 0 <= x <= 8: Chebyshev least
-# squares (80001 points, degree 16) against scipy.special.erfcx, converted to monomials;
-# max relative error 9e-15.
+# erfcx(x) (K + x) = sum_k a_k z^k, z = (K - x)/(K + x), 0 <= x <= 8, highest degree first:
+# least squares in Chebyshev polynomials of z (80001 points, degree 12) weighted by
+# exp(-x^2)/(K + x) against scipy.special.erfcx, converted to monomials; the resulting erfc
+# has absolute error 7e-15 (relative 1e-13 for x < 2), below float64 round-off of the sums.
 _ERFCX = (
-    1.0959956610004917,
-    0.9765487290809121,
-    0.7732087022649088,
-    0.5408538313064903,
-    0.33085158792038794,
-    0.17401093748344862,
-    0.07638151310457506,
-    0.026370051575957534,
-    0.00611208650354272,
-    0.00028092150988575846,
-    -0.0004552420001929403,
-    -0.00017622889706140677,
-    -3.804725930131497e-06,
-    1.7075456942292105e-05,
-    8.426413370440125e-06,
-    -4.856671414582699e-06,
-    6.086736623897209e-07,
+    5.812669238192819e-05,
+    -0.00014125706147155245,
+    -0.0009113444887309077,
+    0.0013380763779743373,
+    0.004718374917201432,
+    0.02759339912226575,
+    0.07562791554271096,
+    0.17434204738264353,
+    0.33074839197460704,
+    0.5408760622966392,
+    0.773205567816793,
+    0.9765489878394991,
+    1.0959956515875129,
 )
-_ERFCX_DESC = _ERFCX[::-1]
-# exp(-y) = sum_k (-y)^k / k!, 0 <= y <= 1, degree 16 (error < 3e-15 relative), highest first.
-_EXP_DESC = tuple((-1.0) ** k / math.factorial(k) for k in range(16, -1, -1))
+# exp(-y) on 0 <= y <= 1: Chebyshev least squares (degree 12, relative error 2e-15),
+# monomial coefficients, highest degree first.
+_EXP = (
+    1.6311514970734432e-09,
+    -2.4698913010548026e-08,
+    2.7574431097804276e-07,
+    -2.7556150909170117e-06,
+    2.480014034561702e-05,
+    -0.00019841048027582255,
+    0.0013888872255022994,
+    -0.008333332621841218,
+    0.04166666649075915,
+    -0.16666666664307506,
+    0.49999999999853895,
+    -0.9999999999999697,
+    0.9999999999999998,
+)
 
 
 @njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
-def _poly16(z, a):
-    """sum_k a[16 - k] z^k (a highest degree first), Horner with constant indices (unrolled)."""
+def _poly12(z, a):
+    """sum_k a[12 - k] z^k (a highest degree first), Horner with constant indices (unrolled)."""
     p = a[0] * z + a[1]
     p = p * z + a[2]
     p = p * z + a[3]
@@ -83,17 +94,13 @@ def _poly16(z, a):
     p = p * z + a[9]
     p = p * z + a[10]
     p = p * z + a[11]
-    p = p * z + a[12]
-    p = p * z + a[13]
-    p = p * z + a[14]
-    p = p * z + a[15]
-    return p * z + a[16]
+    return p * z + a[12]
 
 
 @njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
 def exp_neg(u):
-    """exp(-u) for 0 <= u <= 64 (relative error ~1e-14 up to u = 50): exp(-u/64)^64."""
-    p = _poly16(u * (1.0 / 64.0), _EXP_DESC)
+    """exp(-u) for 0 <= u <= 64 (relative error ~1e-13 up to u = 50): exp(-u/64)^64."""
+    p = _poly12(u * (1.0 / 64.0), _EXP)
     p = p * p
     p = p * p
     p = p * p
@@ -113,7 +120,7 @@ def fast_pair_velocity(d0, d1, d2, r2, xi, q, c):
     inv_r2 = w * (_ERFCX_K + xc)
     t = w * r2  # 1 / (K + x)
     z = (_ERFCX_K - xc) * t
-    p = _poly16(z, _ERFCX_DESC)
+    p = _poly12(z, _ERFCX)
     e = exp_neg(min(xr * xr, 64.0))
     erfc = e * p * t
     gauss = e * (1.0 / _SQRT_PI)
