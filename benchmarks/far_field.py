@@ -16,7 +16,8 @@ import finufft
 import numpy as np
 
 from dipsim.cell_list import neighbor_pairs
-from dipsim.far_field import FarFieldPlan, direct_velocities
+from dipsim.ewald_real import RealSpaceSum
+from dipsim.far_field import FarFieldPlan, _parameters, direct_velocities, strengths
 
 # Wall time by default; --cpu: this process's CPU time, less disturbed by other jobs on a
 # shared machine (all work here is single-threaded).
@@ -49,6 +50,27 @@ def bench_cell_list(sizes, phi=0.5, r_cut=4.0, repeats=5):
         k = len(neighbor_pairs(x, L, r_cut)[0])
         t = median_time(lambda x=x, L=L: neighbor_pairs(x, L, r_cut), repeats)
         print(f"{n:>8} {L:>8.2f} {k:>10} {t * 1e3:>10.2f} {t / k * 1e9:>8.1f}")
+
+
+def bench_real_space(cases, phi=0.5, tol=1e-6):
+    """RealSpaceSum.evaluate alone (DIP, xi from tol as in FarFieldPlan), per pair within r_cut;
+    r_cut None means L/2 (all pairs). cells: cells per side chosen by the cost model (0: the
+    minimum-image all-pairs loop)."""
+    rng = np.random.default_rng(3)
+    q, c = strengths("dip")
+    s_real = _parameters(tol)[0]
+    print(f"\nreal-space sum (ewald_real), phi = {phi}, tol = {tol}, 1 thread")
+    head = ("N", "L", "r_cut", "cells", "pairs", "time", "ns/pair")
+    print("{:>7} {:>7} {:>6} {:>5} {:>10} {:>10} {:>8}".format(*head))
+    for n, r_cut in cases:
+        L = box_side(n, phi)
+        r_cut = L / 2 if r_cut is None else r_cut
+        x = rng.uniform(0, L, (n, 3))
+        pairs = len(neighbor_pairs(x, L, r_cut)[0])
+        plan = RealSpaceSum(n, L, r_cut, s_real / r_cut, q, c, tol)
+        t = median_time(lambda plan=plan, x=x: plan.evaluate(x), 9 if n <= 10_000 else 3)
+        row = (n, L, r_cut, plan.m, pairs, t * 1e3, t / pairs * 1e9)
+        print("{:>7} {:>7.2f} {:>6.2f} {:>5} {:>10} {:>8.2f}ms {:>8.1f}".format(*row))
 
 
 def bare_nufft(plan: FarFieldPlan, x: np.ndarray):
@@ -129,6 +151,8 @@ def main():
     clock = "CPU" if args.cpu else "wall"
     print(f"{platform.node()} {platform.machine()}, {time.ctime()}, {clock} time, medians")
     sizes = [1000, 10_000] if args.quick else [1000, 10_000, 100_000]
+    cases = [(1000, r) for r in (4.0, 6.0, 6.7, 8.0, None)] + [(10_000, 9.14)]
+    bench_real_space(cases if args.quick else [*cases, (100_000, 9.14)])
     bench_cell_list(sizes)
     evals = {"FFTW_ESTIMATE": bench_far_field(sizes)}
     evals["FFTW_MEASURE"] = bench_far_field(sizes, fftw_measure=True)

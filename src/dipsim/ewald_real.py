@@ -112,29 +112,38 @@ def exp_neg(u):
 @njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
 def fast_pair_velocity(d0, d1, d2, r2, xi, q, c):
     """`ewald_kernels.pair_velocity` at separation d, r2 = |d|^2 > 0, with the erfc and exp of
-    this module (vectorizable); same radial functions (F1, F2, F3) as `radial_functions`."""
+    this module (vectorizable). The radial functions of `radial_functions`, expanded as
+    erfc(xi r) (free-space part) + xi exp(-xi^2 r^2)/(sqrt(pi) r^2) (polynomial in r^2, 1/r^2):
+        F1 = E (q/r^3 + 3c/r^5) + G (2q + 4c xi^2 - 4q xi^2 r^2 + 6c/r^2)
+        F2 = -E (3q/r^5 + 15c/r^7) + G (-4q xi^2 - 8c xi^4 + 8q xi^4 r^2
+                                        - (6q + 20c xi^2)/r^2 - 30c/r^4)
+        F3 = 6c E/r^5 + G (8c xi^2 + 16q xi^2 r^2 - 8q xi^4 r^4 + 12c/r^2)."""
     r = np.sqrt(r2)
     xr = xi * r
     xc = min(xr, _X_MAX)
-    w = 1.0 / (r2 * (_ERFCX_K + xc))
-    inv_r2 = w * (_ERFCX_K + xc)
+    kx = _ERFCX_K + xc
+    w = 1.0 / (r2 * kx)
+    ir2 = w * kx
     t = w * r2  # 1 / (K + x)
-    z = (_ERFCX_K - xc) * t
-    p = _poly12(z, _ERFCX)
     e = exp_neg(min(xr * xr, 64.0))
-    erfc = e * p * t
-    gauss = e * (1.0 / _SQRT_PI)
-    inv_r = r * inv_r2
-    x2 = xr * xr
-    a1 = -3.0 * erfc * inv_r2 + gauss * xi * ((8.0 * x2 - 4.0) * x2 - 6.0) * inv_r
-    a2 = 8.0 * xi * x2 * (2.0 - x2) * gauss * inv_r
-    b0 = erfc * inv_r
-    b1 = (b0 + 2.0 * xi * gauss) * inv_r2
-    b2 = (3.0 * b1 + 4.0 * xi * xi * xi * gauss) * inv_r2
-    b3 = (5.0 * b2 + 8.0 * xi * xi * xi * xi * xi * gauss) * inv_r2
-    f1 = -q * (a1 + a2) * (1.0 / 3.0) * inv_r + c * b2
-    f2 = q * a1 * inv_r2 * inv_r - c * b3
-    f3 = q * a2 * inv_r + 2.0 * c * b2
+    big_e = e * t * _poly12((_ERFCX_K - xc) * t, _ERFCX)  # erfc(xi r)
+    g = e * (xi / _SQRT_PI) * ir2
+    ir3 = r * ir2 * ir2
+    ir5 = ir3 * ir2
+    xi2 = xi * xi
+    xi4 = xi2 * xi2
+    f1 = big_e * (q * ir3 + 3.0 * c * ir5)
+    f1 += g * (2.0 * q + 4.0 * c * xi2 - 4.0 * q * xi2 * r2 + 6.0 * c * ir2)
+    f2 = -big_e * (3.0 * q + 15.0 * c * ir2) * ir5
+    f2 += g * (
+        -4.0 * q * xi2
+        - 8.0 * c * xi4
+        + 8.0 * q * xi4 * r2
+        - (6.0 * q + 20.0 * c * xi2 + 30.0 * c * ir2) * ir2
+    )
+    f3 = 6.0 * c * big_e * ir5 + g * (
+        8.0 * c * xi2 + (16.0 * q * xi2 - 8.0 * q * xi4 * r2) * r2 + 12.0 * c * ir2
+    )
     radial = f1 + f2 * d2 * d2
     return radial * d0, radial * d1, radial * d2 + f3 * d2
 
@@ -168,19 +177,16 @@ def _collect(xa0, xa1, xa2, x0, x1, x2, b0, b1, L, min_image, rc2, k, bi, bd0, b
 def _flush(a, k, xi, q, c, bi, bd0, bd1, bd2, br2, v0, v1, v2, u0, u1, u2):
     """Evaluate the k buffered pairs of particle a (vectorized loop), add them to u_a and
     subtract each from its u_b."""
+    for j in range(k):
+        v0[j], v1[j], v2[j] = fast_pair_velocity(bd0[j], bd1[j], bd2[j], br2[j], xi, q, c)
     s0 = 0.0
     s1 = 0.0
     s2 = 0.0
-    for j in range(k):
-        w0, w1, w2 = fast_pair_velocity(bd0[j], bd1[j], bd2[j], br2[j], xi, q, c)
-        v0[j] = w0
-        v1[j] = w1
-        v2[j] = w2
-        s0 += w0
-        s1 += w1
-        s2 += w2
-    for j in range(k):
+    for j in range(k):  # the sums for u_a here: no reductions in the vector loop above
         b = bi[j]
+        s0 += v0[j]
+        s1 += v1[j]
+        s2 += v2[j]
         u0[b] -= v0[j]
         u1[b] -= v1[j]
         u2[b] -= v2[j]
@@ -189,39 +195,72 @@ def _flush(a, k, xi, q, c, bi, bd0, bd1, bd2, br2, v0, v1, v2, u0, u1, u2):
     u2[a] += s2
 
 
+@njit(cache=True)
+def _runs(cell, m, L, stencil, run_lo, run_hi, run_shift, run_self):
+    """The segments of one cell (cx, cy, cz): for every stencil column (ox, oy, oz_lo, oz_hi),
+    the z range cz + oz_lo .. cz + oz_hi split where it wraps around the box, each run with its
+    image shift (subtracted from the first particle). Returns the number of runs."""
+    cx, cy, cz = cell // (m * m), (cell // m) % m, cell % m
+    count = 0
+    for s in range(stencil.shape[0]):
+        ox, oy = stencil[s, 0], stencil[s, 1]
+        tx, ty = cx + ox, cy + oy
+        sx, sy = tx // m, ty // m  # floor division: image shifts
+        column = ((tx - sx * m) * m + ty - sy * m) * m
+        z = cz + stencil[s, 2]
+        z_end = cz + stencil[s, 3]
+        while z <= z_end:
+            sz = z // m
+            last = min(z_end, sz * m + m - 1)  # end of this pass through the column
+            run_lo[count] = column + z - sz * m
+            run_hi[count] = column + last - sz * m
+            run_shift[count, 0] = sx * L
+            run_shift[count, 1] = sy * L
+            run_shift[count, 2] = sz * L
+            run_self[count] = ox == 0 and oy == 0 and z == cz
+            count += 1
+            z = last + 1
+    return count
+
+
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _sum(x0, x1, x2, start, segments, all_pairs, L, rc2, xi, q, c):
-    """Half-stencil sum over the segments, or (all_pairs) the minimum-image loop over b > a.
-    Returns (u0, u1, u2) in sorted order."""
-    seg_ptr, seg_lo, seg_hi, seg_shift, seg_self = segments
+def _sum(x0, x1, x2, start, m, stencil, max_runs, L, rc2, xi, q, c):
+    """Half-stencil sum over the segments of every cell, or (m = 0, one cell) the minimum-image
+    loop over b > a. Returns (u0, u1, u2) in sorted order."""
     n = x0.shape[0]
     u0, u1, u2 = np.zeros(n), np.zeros(n), np.zeros(n)
     bi = np.empty(n + 1, dtype=np.uint64)  # unsigned indices: no wrap-around checks
     bd0, bd1, bd2, br2 = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1), np.empty(n + 1)
     v0, v1, v2 = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1)
+    run_lo = np.empty(max_runs, dtype=np.int64)
+    run_hi = np.empty(max_runs, dtype=np.int64)
+    run_shift = np.empty((max_runs, 3))
+    run_self = np.empty(max_runs, dtype=np.bool_)
     for c1 in range(start.shape[0] - 1):
+        runs = _runs(c1, m, L, stencil, run_lo, run_hi, run_shift, run_self) if m else 0
         for a in range(start[c1], start[c1 + 1]):
             k = np.uint64(0)
-            if all_pairs:
+            if m == 0:
                 k = _collect(x0[a], x1[a], x2[a], x0, x1, x2, a + 1, n, L, True, rc2, k,
                              bi, bd0, bd1, bd2, br2)  # fmt: skip
-            else:
-                for g in range(seg_ptr[c1], seg_ptr[c1 + 1]):
-                    b0 = a + 1 if seg_self[g] else start[seg_lo[g]]
-                    b1 = start[seg_hi[g] + 1]
-                    xa0 = x0[a] - seg_shift[g, 0]
-                    xa1 = x1[a] - seg_shift[g, 1]
-                    xa2 = x2[a] - seg_shift[g, 2]
-                    k = _collect(xa0, xa1, xa2, x0, x1, x2, b0, b1, L, False, rc2, k,
-                                 bi, bd0, bd1, bd2, br2)  # fmt: skip
+            for g in range(runs):
+                b0 = a + 1 if run_self[g] else start[run_lo[g]]
+                b1 = start[run_hi[g] + 1]
+                xa0 = x0[a] - run_shift[g, 0]
+                xa1 = x1[a] - run_shift[g, 1]
+                xa2 = x2[a] - run_shift[g, 2]
+                k = _collect(xa0, xa1, xa2, x0, x1, x2, b0, b1, L, False, rc2, k,
+                             bi, bd0, bd1, bd2, br2)  # fmt: skip
             _flush(a, k, xi, q, c, bi, bd0, bd1, bd2, br2, v0, v1, v2, u0, u1, u2)
     return u0, u1, u2
 
 
-def _half_stencil(m: int, r_cut: float, h: float):
-    """Column offsets (ox, oy) of the half stencil with their z-offset interval [lo, hi]:
-    offsets o with (o_x, o_y, o_z) > 0 lexicographically (or o = 0, the cell itself) whose
-    cells come closer than r_cut (per axis gap max(|o| - 1, 0) h)."""
+def half_stencil(m: int, L: float, r_cut: float) -> np.ndarray:
+    """Columns of the half stencil for m^3 cells of side h = L/m, (S, 4) int64 rows
+    (ox, oy, oz_lo, oz_hi): offsets o with (o_x, o_y, o_z) > 0 lexicographically, or o = 0 (the
+    cell itself, its particles b > a), whose cells come closer than r_cut (gap per axis
+    max(|o| - 1, 0) h). Offsets may exceed m (several images of one cell)."""
+    h = L / m
     k = math.ceil(r_cut / h)
     cols = []
     for ox in range(0, k + 1):
@@ -233,71 +272,35 @@ def _half_stencil(m: int, r_cut: float, h: float):
             while kz > 0 and gap2 + ((kz - 1) * h) ** 2 >= r_cut * r_cut:
                 kz -= 1
             cols.append((ox, oy, 0 if (ox == 0 and oy == 0) else -kz, kz))
-    return cols
+    return np.array(cols, dtype=np.int64).reshape(-1, 4)
 
 
-def build_segments(m: int, L: float, r_cut: float):
-    """Segments of the half stencil for m^3 cells of side L/m: (seg_ptr (m^3 + 1,), lo, hi
-    (cell indices, hi inclusive, same column), shift (S, 3) (multiples of L, subtracted from
-    the first particle), self (S,) bool: the run that starts at the cell itself)."""
-    h = L / m
-    cells = np.arange(m**3)
-    cx, cy, cz = cells // (m * m), (cells // m) % m, cells % m
-    first, lo, hi, shift, self_ = [], [], [], [], []
-    for ox, oy, oz_lo, oz_hi in _half_stencil(m, r_cut, h):
-        tx, ty = cx + ox, cy + oy
-        col = ((tx % m) * m + ty % m) * m
-        sx, sy = tx // m, ty // m
-        z = cz + oz_lo
-        z_end = cz + oz_hi  # inclusive, unwrapped; all cells advance together
-        while True:
-            active = z <= z_end
-            if not active.any():
-                break
-            zw = z % m
-            run_end = np.minimum(z_end, z - zw + m - 1)  # end of this wrap of the column
-            sz = z // m
-            idx = np.nonzero(active)[0]
-            first.append(cells[idx])
-            lo.append(col[idx] + zw[idx])
-            hi.append(col[idx] + (run_end[idx] % m))
-            shift.append(np.stack([sx[idx], sy[idx], sz[idx]], axis=1) * L)
-            self_.append((ox == 0) & (oy == 0) & (z[idx] == cz[idx]))
-            z = run_end + 1
-    first = np.concatenate(first)
-    order = np.argsort(first, kind="stable")
-    seg_ptr = np.zeros(m**3 + 1, dtype=np.int64)
-    np.add.at(seg_ptr, first + 1, 1)
-    seg_ptr = np.cumsum(seg_ptr)
-    lo = np.concatenate(lo)[order].astype(np.int64)
-    hi = np.concatenate(hi)[order].astype(np.int64)
-    shift = np.ascontiguousarray(np.concatenate(shift)[order], dtype=np.float64)
-    self_ = np.concatenate(self_)[order]
-    return seg_ptr, lo, hi, shift, self_
+def max_runs(m: int, stencil: np.ndarray) -> int:
+    """Upper bound on the runs of one cell: a z range of length l splits into <= l // m + 2."""
+    return int(np.sum((stencil[:, 3] - stencil[:, 2]) // m + 2)) if m else 0
 
 
-# Cost of a segment (loop set-up, vector remainder) in units of one candidate pair (measured,
-# see docs/notes/realspace.md); used to choose the cell size.
-_SEGMENT_COST = 6.0
+# Costs in units of one candidate pair (measured, docs/notes/realspace.md), to choose the cell
+# size: a segment per particle (loop set-up, short loops) and per cell (its runs).
+_SEGMENT_COST = 3.0
+_RUN_COST = 3.0
 _MAX_REACH = 6
 
 
 def choose_cells(n: int, L: float, r_cut: float) -> int:
-    """Cells per side m for the cheapest expected sum (uniform density): candidates plus
-    _SEGMENT_COST per segment and particle, over cells of side L/m >= r_cut/k, k <= 6;
-    m = 0 means the minimum-image all-pairs loop."""
+    """Cells per side m for the cheapest expected sum (uniform density): candidates plus the
+    segment costs, over cells of side L/m >= r_cut/k, k <= 6; m = 0 means the minimum-image
+    all-pairs loop."""
     best_m, best = 0, 0.5 * n * (n - 1) + _SEGMENT_COST * n
     for k in range(1, _MAX_REACH + 1):
         m = int(L * k / r_cut * (1.0 - 1e-12))
         if m < 1 or m**3 > 4 * n + 64:
             continue
-        h = L / m
-        cells_per, segs = 0.0, 0
-        for _, _, lo, hi in _half_stencil(m, r_cut, h):
-            cells_per += hi - lo + 1
-            segs += 1 + (hi - lo) // m + 1  # runs: at most one more per wrap
+        stencil = half_stencil(m, L, r_cut)
+        cells_per = np.sum(stencil[:, 3] - stencil[:, 2] + 1)
+        segs = len(stencil) + np.sum((stencil[:, 3] - stencil[:, 2]) // m)  # runs, about
         cand = n * (n / m**3) * (cells_per - 0.5)
-        cost = cand + _SEGMENT_COST * n * segs
+        cost = cand + (_SEGMENT_COST * n + _RUN_COST * m**3) * segs
         if cost < best:
             best_m, best = m, cost
     return best_m
@@ -337,7 +340,8 @@ class RealSpaceSum:
             raise InputError(f"nthreads: only 1 is supported, got {nthreads}")
         self.r_cut, self.xi, self.q, self.c = r_cut, float(xi), float(q), float(c)
         self.m = choose_cells(self.n, self.L, r_cut) if cells is None else int(cells)
-        self._segments = build_segments(max(self.m, 1), self.L, r_cut)
+        self._stencil = half_stencil(self.m, self.L, r_cut) if self.m else np.zeros((0, 4), int)
+        self._max_runs = max_runs(self.m, self._stencil)
 
     def evaluate(self, x) -> np.ndarray:
         """Real-space velocities (N, 3) at positions x (N, 3)."""
@@ -348,7 +352,7 @@ class RealSpaceSum:
         xs, order, start = cell_sort(x, self.L, max(self.m, 1))
         x0, x1, x2 = (np.ascontiguousarray(xs[:, d]) for d in range(3))
         args = (self.L, rc2, self.xi, self.q, self.c)
-        u = _sum(x0, x1, x2, start, self._segments, self.m == 0, *args)
+        u = _sum(x0, x1, x2, start, self.m, self._stencil, self._max_runs, *args)
         out = np.empty((self.n, 3))
         out[order] = np.stack(u, axis=1)
         return out
