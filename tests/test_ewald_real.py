@@ -17,7 +17,7 @@ from dipsim.ewald_real import RealSpaceSum, choose_cells, exp_neg, fast_pair_vel
 from dipsim.far_field import strengths
 
 
-@njit(cache=True)
+@njit  # no cache: numba would not notice changes in the kernels it inlines
 def brute_force(x, L, r_cut, xi, q, c):
     """sum over beta and images n (|n_i| <= ceil(r_cut / L)) with 0 < r < r_cut."""
     n = x.shape[0]
@@ -41,7 +41,7 @@ def brute_force(x, L, r_cut, xi, q, c):
     return u
 
 
-@njit(cache=True)
+@njit
 def _fast_kernel(dx, xi, q, c, out):
     for p in range(dx.shape[0]):
         d0, d1, d2 = dx[p, 0], dx[p, 1], dx[p, 2]
@@ -50,7 +50,7 @@ def _fast_kernel(dx, xi, q, c, out):
         )
 
 
-@njit(cache=True)
+@njit
 def _exp_neg(u, out):
     for p in range(u.shape[0]):
         out[p] = exp_neg(u[p])
@@ -61,20 +61,22 @@ def box(n, phi):
 
 
 def test_exp_neg_matches_math_exp():
-    """exp(-u) to ~1e-14 relative where it matters (u <= 50), absolute 1e-27 up to 64."""
+    """exp(-u) to 2e-13 relative up to u = 50 (the degree-12 fit of exp(-u/64), 2e-15, raised to
+    the 64th power), absolute 1e-27 up to 64 (beyond any cut-off)."""
     u = np.linspace(0.0, 64.0, 20001)
     got = np.empty_like(u)
     _exp_neg(u, got)
     want = np.exp(-u)
-    assert np.all(np.abs(got - want)[u <= 50] <= 5e-14 * want[u <= 50])
-    assert np.abs(got - want).max() < 1e-27 + 5e-14
+    assert np.all(np.abs(got - want)[u <= 50] <= 2e-13 * want[u <= 50])
+    assert np.all(np.abs(got - want) <= 1e-27 + 2e-13 * want)
 
 
 @pytest.mark.parametrize("xi", [0.05, 0.5, 1.3, 3.0])
 def test_fast_kernel_matches_erfc_kernel(xi, rng):
     """fast_pair_velocity vs pair_velocity (math.erfc) from r = 0.1 to 6/xi (xi r up to 6,
-    beyond every cut-off in use): within 1e-13 of the free-space kernel at contact (r = 2),
-    the velocity scale; far below any tol (> 1e-15 of a real-space sum needs no better)."""
+    beyond every cut-off in use): within 5e-13 of the free-space kernel size (at least its
+    value at contact, r = 2, the velocity scale). Seen: 2e-14 .. 1.5e-13 (the erfc and gauss
+    terms partly cancel near xi r ~ 2); the far field needs tol/100 >= 1e-12 at most."""
     q, c = strengths("dip")
     d = rng.normal(size=(20000, 3))
     d *= (rng.uniform(0.1, 6.0 / xi, len(d)) / np.linalg.norm(d, axis=1))[:, None]
@@ -84,7 +86,7 @@ def test_fast_kernel_matches_erfc_kernel(xi, rng):
     err = np.abs(got - real_space(d, xi, q, c)).max(axis=1)
     # relative to the local kernel size below contact (it grows as r^-2 there)
     local = np.maximum(scale, np.abs(real_space(d, 0.0, q, c)).max(axis=1))
-    assert np.all(err < 1e-13 * local)
+    assert np.all(err < 5e-13 * local)
 
 
 CASES = [
@@ -154,13 +156,29 @@ def test_antisymmetric_relabelling_and_deterministic(frac, rng):
     np.testing.assert_allclose(v[[300, 7]], u[[7, 300]], atol=1e-13 * np.abs(u).max())
 
 
+@pytest.mark.parametrize("frac", [0.5, 0.25])
+def test_threads_match_one_thread(frac, rng):
+    """nthreads = 3: the same pairs in three blocks with their own accumulators; equal to one
+    thread up to round-off, bitwise repeatable."""
+    n = 300
+    L = box(n, 0.4)
+    x = rng.uniform(0, L, (n, 3))
+    q, c = strengths("icep")
+    r_cut = frac * L
+    u1 = RealSpaceSum(n, L, r_cut, 5.0 / r_cut, q, c).evaluate(x)
+    plan = RealSpaceSum(n, L, r_cut, 5.0 / r_cut, q, c, nthreads=3)
+    u3 = plan.evaluate(x)
+    assert np.abs(u3 - u1).max() < 1e-14 * np.abs(u1).max()
+    np.testing.assert_array_equal(plan.evaluate(x), u3)
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
         (dict(n=0), "n"),
         (dict(r_cut=6.0), "r_cut"),
         (dict(r_cut=0.0), "r_cut"),
-        (dict(nthreads=2), "nthreads"),
+        (dict(nthreads=0), "nthreads"),
         (dict(L=(10.0, 10.0, 11.0)), "L"),
     ],
 )

@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from dipsim.cell_list import cell_sort, check_box, check_positions
 from dipsim.errors import InputError
@@ -223,12 +223,12 @@ def _runs(cell, m, L, stencil, run_lo, run_hi, run_shift, run_self):
     return count
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _sum(x0, x1, x2, start, m, stencil, max_runs, L, rc2, xi, q, c):
-    """Half-stencil sum over the segments of every cell, or (m = 0, one cell) the minimum-image
-    loop over b > a. Returns (u0, u1, u2) in sorted order."""
+@njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
+def _rows(x0, x1, x2, start, m, stencil, max_runs, a_lo, a_hi, L, rc2, xi, q, c, u0, u1, u2):
+    """Pairs (a, b) of the half stencil for a_lo <= a < a_hi (b over all particles), added to
+    u0, u1, u2 (sorted order): per cell its runs, per particle a the pairs of every run (or,
+    m = 0, the minimum-image loop over b > a), collected, then evaluated."""
     n = x0.shape[0]
-    u0, u1, u2 = np.zeros(n), np.zeros(n), np.zeros(n)
     bi = np.empty(n + 1, dtype=np.uint64)  # unsigned indices: no wrap-around checks
     bd0, bd1, bd2, br2 = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1), np.empty(n + 1)
     v0, v1, v2 = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1)
@@ -236,9 +236,10 @@ def _sum(x0, x1, x2, start, m, stencil, max_runs, L, rc2, xi, q, c):
     run_hi = np.empty(max_runs, dtype=np.int64)
     run_shift = np.empty((max_runs, 3))
     run_self = np.empty(max_runs, dtype=np.bool_)
-    for c1 in range(start.shape[0] - 1):
+    c1 = np.searchsorted(start, a_lo, side="right") - 1
+    while c1 < start.shape[0] - 1 and start[c1] < a_hi:
         runs = _runs(c1, m, L, stencil, run_lo, run_hi, run_shift, run_self) if m else 0
-        for a in range(start[c1], start[c1 + 1]):
+        for a in range(max(start[c1], a_lo), min(start[c1 + 1], a_hi)):
             k = np.uint64(0)
             if m == 0:
                 k = _collect(x0[a], x1[a], x2[a], x0, x1, x2, a + 1, n, L, True, rc2, k,
@@ -252,7 +253,43 @@ def _sum(x0, x1, x2, start, m, stencil, max_runs, L, rc2, xi, q, c):
                 k = _collect(xa0, xa1, xa2, x0, x1, x2, b0, b1, L, False, rc2, k,
                              bi, bd0, bd1, bd2, br2)  # fmt: skip
             _flush(a, k, xi, q, c, bi, bd0, bd1, bd2, br2, v0, v1, v2, u0, u1, u2)
+        c1 += 1
+
+
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _sum(x0, x1, x2, start, m, stencil, max_runs, L, rc2, xi, q, c):
+    """The whole half-stencil sum, one thread: (u0, u1, u2) in sorted order."""
+    n = x0.shape[0]
+    u0, u1, u2 = np.zeros(n), np.zeros(n), np.zeros(n)
+    _rows(x0, x1, x2, start, m, stencil, max_runs, 0, n, L, rc2, xi, q, c, u0, u1, u2)
     return u0, u1, u2
+
+
+@njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
+def _sum_threads(x0, x1, x2, start, m, stencil, max_runs, bounds, L, rc2, xi, q, c):
+    """_sum split into row blocks bounds[t] .. bounds[t + 1], one per thread, each with its own
+    accumulator; the blocks are added in order (deterministic for a given block count)."""
+    n = x0.shape[0]
+    blocks = bounds.shape[0] - 1
+    u = np.zeros((blocks, 3, n))
+    for t in prange(blocks):
+        a_lo, a_hi = bounds[t], bounds[t + 1]
+        _rows(x0, x1, x2, start, m, stencil, max_runs, a_lo, a_hi, L, rc2, xi, q, c,
+              u[t, 0], u[t, 1], u[t, 2])  # fmt: skip
+    total = u[0].copy()
+    for t in range(1, blocks):
+        total += u[t]
+    return total[0], total[1], total[2]
+
+
+def row_blocks(n: int, m: int, nthreads: int) -> np.ndarray:
+    """Row bounds (nthreads + 1,) for equal work: equal rows with cells; with the all-pairs
+    loop (m = 0) row a has n - a - 1 pairs, so the bounds sit at n (1 - sqrt(1 - t/T))."""
+    t = np.arange(nthreads + 1) / nthreads
+    frac = t if m else 1.0 - np.sqrt(1.0 - t)
+    bounds = np.rint(frac * n).astype(np.int64)
+    bounds[-1] = n
+    return bounds
 
 
 def half_stencil(m: int, L: float, r_cut: float) -> np.ndarray:
@@ -313,7 +350,10 @@ class RealSpaceSum:
     and c (lambda^4), see `ewald_kernels`. `evaluate(x)` takes positions (N, 3) anywhere
     (wrapped into [0, L)) and returns the velocities (N, 3) in the caller's order. tol is
     accepted for the interface (the kernel is accurate to ~1e-13 relative at any tol).
-    nthreads: only 1 is implemented.
+    nthreads > 1 splits the particles into that many blocks, summed in parallel (numba prange)
+    with one accumulator each: deterministic for a given nthreads, but the rounding differs
+    from nthreads = 1 (keep nthreads fixed within a run). cells overrides the cost model
+    (cells per side, 0 = all pairs).
     """
 
     def __init__(
@@ -336,12 +376,14 @@ class RealSpaceSum:
         r_cut = float(r_cut)
         if not (np.isfinite(r_cut) and 0.0 < r_cut <= self.L / 2):
             raise InputError(f"r_cut: must lie in (0, L/2] = (0, {self.L / 2}], got {r_cut}")
-        if int(nthreads) != 1:
-            raise InputError(f"nthreads: only 1 is supported, got {nthreads}")
+        self.nthreads = int(nthreads)
+        if self.nthreads < 1:
+            raise InputError(f"nthreads: must be >= 1, got {nthreads}")
         self.r_cut, self.xi, self.q, self.c = r_cut, float(xi), float(q), float(c)
         self.m = choose_cells(self.n, self.L, r_cut) if cells is None else int(cells)
         self._stencil = half_stencil(self.m, self.L, r_cut) if self.m else np.zeros((0, 4), int)
         self._max_runs = max_runs(self.m, self._stencil)
+        self._bounds = row_blocks(self.n, self.m, self.nthreads)
 
     def evaluate(self, x) -> np.ndarray:
         """Real-space velocities (N, 3) at positions x (N, 3)."""
@@ -352,7 +394,11 @@ class RealSpaceSum:
         xs, order, start = cell_sort(x, self.L, max(self.m, 1))
         x0, x1, x2 = (np.ascontiguousarray(xs[:, d]) for d in range(3))
         args = (self.L, rc2, self.xi, self.q, self.c)
-        u = _sum(x0, x1, x2, start, self.m, self._stencil, self._max_runs, *args)
+        layout = (start, self.m, self._stencil, self._max_runs)
+        if self.nthreads == 1:
+            u = _sum(x0, x1, x2, *layout, *args)
+        else:
+            u = _sum_threads(x0, x1, x2, *layout, self._bounds, *args)
         out = np.empty((self.n, 3))
         out[order] = np.stack(u, axis=1)
         return out
