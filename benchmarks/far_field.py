@@ -1,4 +1,4 @@
-"""Cell list and periodic far field: timings (medians over repeats), printed as tables.
+"""Real-space sum, cell list and periodic far field: timings (medians), printed as tables.
 
     .venv/bin/python benchmarks/far_field.py [--quick]
 
