@@ -99,6 +99,7 @@ CASES = [
     (400, 0.5, 0.5, "dip"),
     (400, 0.5, 0.3, "dep"),
     (400, 0.5, 0.16, "dip"),
+    (400, 0.001, 0.05, "icep"),  # dilute: cells capped at ~4 per particle, wider than r_cut
 ]
 
 

@@ -326,12 +326,13 @@ _MAX_REACH = 6
 
 def choose_cells(n: int, L: float, r_cut: float) -> int:
     """Cells per side m for the cheapest expected sum (uniform density): candidates plus the
-    segment costs, over cells of side L/m >= r_cut/k, k <= 6; m = 0 means the minimum-image
-    all-pairs loop."""
+    segment costs, over cells of side L/m >= r_cut/k, k <= 6, and at most ~4 cells per particle
+    (dilute boxes get cells wider than r_cut); m = 0 means the minimum-image all-pairs loop."""
     best_m, best = 0, 0.5 * n * (n - 1) + _SEGMENT_COST * n
+    m_max = int(round((4 * n + 64) ** (1.0 / 3.0)))  # at most ~4 cells per particle
     for k in range(1, _MAX_REACH + 1):
-        m = int(L * k / r_cut * (1.0 - 1e-12))
-        if m < 1 or m**3 > 4 * n + 64:
+        m = min(int(L * k / r_cut * (1.0 - 1e-12)), m_max)  # capped: cells wider than r_cut/k
+        if m < 1:
             continue
         stencil = half_stencil(m, L, r_cut)
         cells_per = np.sum(stencil[:, 3] - stencil[:, 2] + 1)
