@@ -9,21 +9,23 @@ with K_xi the real-space kernel of `ewald_kernels` (`pair_velocity`, the erfc fo
   instruction): exp(-x^2) from a degree-12 polynomial for exp(-x^2/64) squared six times;
   erfc(x) = exp(-x^2) erfcx(x), erfcx(x) (K + x) a degree-12 polynomial in z = (K - x)/(K + x),
   K = 4 (the rational variable of Weideman, SIAM J. Numer. Anal. 31, 1497 (1994)), fitted on
-  0 <= x <= 8 (erfc to 7e-15 absolute; tests/test_ewald_real.py checks both against math).
+  0 <= x <= 8 (erfc to 7e-15 absolute, exp to 2e-13 relative; tests/test_ewald_real.py checks
+  both against math).
   One square root and one division per pair.
-- Positions sorted by cell (cells of side >= r_cut/k, z fastest) in structure-of-arrays form.
-  Every cell visits "segments": runs of consecutive cells of one column (the same x, y cell
-  index, consecutive z) of the half-stencil of cells closer than r_cut, so each unordered pair
-  is visited once and the inner loop runs over one contiguous range of particles. The segments
-  wrap around the box as often as needed (image shifts), so any r_cut <= L/2 works; for dense
-  all-pairs cases a minimum-image loop over b > a is used instead. The cell size (k) or
-  all-pairs is chosen by a cost model (candidate pairs + a per-segment overhead).
+- Positions sorted by cell (cells of side >= r_cut/k, z fastest, at most ~4 cells per
+  particle) in structure-of-arrays form. Every cell visits its "runs" (segments): consecutive
+  cells of one column (same x, y cell index, consecutive z) of the half stencil of cells closer
+  than r_cut, computed per cell from the stencil, so each unordered pair is visited once and
+  each run is one contiguous range of particles. Runs wrap around the box as often as needed
+  (image shifts), so any r_cut <= L/2 works; for dense all-pairs cases a minimum-image loop
+  over b > a is used instead. The cell size (k) or all-pairs is chosen by a cost model
+  (candidate pairs + per-run overheads).
 - Per particle a, the pairs closer than r_cut are first collected (branch-free) into buffers
   of separations, then evaluated in one vectorized loop; each is added to u_a and subtracted
   from u_b (exactly antisymmetric, so sum u = 0 to round-off).
 
 The result depends on x alone (no state is kept between calls), bitwise for a given machine and
-build: the sort, the segment order and the loop order are fixed by x.
+build: the sort, the run order and the loop order are fixed by x (and nthreads).
 """
 
 from __future__ import annotations
