@@ -5,9 +5,8 @@ The decisive check of the split (real + Fourier independent of xi) is in test_fa
 
 import numpy as np
 import pytest
-from numba import njit
 
-from dipsim.ewald_kernels import fourier, real_space, smooth_table, tabulated_pair_velocity
+from dipsim.ewald_kernels import fourier, real_space
 from dipsim.far_field import strengths
 from dipsim.mechanisms import far_field_pair_functions
 
@@ -78,28 +77,3 @@ def test_free_space_kernels_are_divergence_free(q, c, rng):
             2 * h
         )
     assert np.abs(div).max() < 1e-6
-
-
-@njit
-def _tabulated(dx, q, c, s_lo, inv_h, coef, out):
-    for p in range(dx.shape[0]):
-        d0, d1, d2 = dx[p, 0], dx[p, 1], dx[p, 2]
-        r2 = d0 * d0 + d1 * d1 + d2 * d2
-        out[p, 0], out[p, 1], out[p, 2] = tabulated_pair_velocity(
-            d0, d1, d2, r2, q, c, s_lo, inv_h, coef
-        )
-
-
-@pytest.mark.parametrize("xi", [0.3, 0.75, 2.0])
-def test_table_reproduces_the_real_space_kernel(xi, rng):
-    """Cubic splines in r^2: error O(h^4); 1024 intervals keep it below 1e-8 of the kernel at
-    contact (r = 2), the level the spectral plan relies on for tol = 1e-6."""
-    q, c = strengths("dip")
-    r_cut = 4.7 / xi
-    r_lo = min(1.0, 0.5 / xi)
-    table = smooth_table(xi, q, c, r_lo, r_cut, 1024)
-    dx = random_separations(rng, 20000, max(r_lo, 1.5), r_cut)
-    got = np.empty_like(dx)
-    _tabulated(dx, q, c, *table, got)
-    scale = np.abs(real_space(np.array([[0.0, 0.0, 2.0]]), 0.0, q, c)).max()
-    assert np.abs(got - real_space(dx, xi, q, c)).max() < 1e-8 * scale

@@ -67,50 +67,6 @@ def pair_velocity(d0, d1, d2, r, xi, q, c):
     return radial * d0, radial * d1, radial * d2 + f3 * d2
 
 
-@njit(cache=True, inline="always")
-def tabulated_pair_velocity(d0, d1, d2, r2, q, c, s_lo, inv_h, coef):
-    """pair_velocity from the free-space kernel (xi = 0, exact) minus the smooth part
-    H = free - real, interpolated in s = r^2 from `smooth_table` (needs r2 >= s_lo)."""
-    inv_r2 = 1.0 / r2
-    inv_r3 = inv_r2 * math.sqrt(inv_r2)
-    inv_r5 = inv_r3 * inv_r2
-    t = (r2 - s_lo) * inv_h
-    i = min(int(t), coef.shape[0] - 1)
-    t -= i
-    h = coef[i]
-    f1 = q * inv_r3 + 3.0 * c * inv_r5 - (((h[0, 0] * t + h[0, 1]) * t + h[0, 2]) * t + h[0, 3])
-    f2 = -(3.0 * q + 15.0 * c * inv_r2) * inv_r5
-    f2 -= ((h[1, 0] * t + h[1, 1]) * t + h[1, 2]) * t + h[1, 3]
-    f3 = 6.0 * c * inv_r5 - (((h[2, 0] * t + h[2, 1]) * t + h[2, 2]) * t + h[2, 3])
-    radial = f1 + f2 * d2 * d2
-    return radial * d0, radial * d1, radial * d2 + f3 * d2
-
-
-@njit(cache=True)
-def _smooth_part(r, xi, q, c, out):
-    for p in range(r.shape[0]):
-        g1, g2, g3 = radial_functions(r[p], 0.0, q, c)
-        f1, f2, f3 = radial_functions(r[p], xi, q, c)
-        out[p, 0], out[p, 1], out[p, 2] = g1 - f1, g2 - f2, g3 - f3
-
-
-def smooth_table(xi: float, q: float, c: float, r_lo: float, r_hi: float, n: int):
-    """(s_lo, 1/h, coef (n, 3, 4)): cubic splines in s = r^2 on [r_lo^2, r_hi^2], n intervals,
-    of the smooth parts H_i = F_i(xi = 0) - F_i(xi) (Horner coefficients in the local variable
-    t = (s - s_i)/h). H is analytic in s (the erf part of the split); r_lo of order 1/xi keeps
-    the difference free of cancellation."""
-    from scipy.interpolate import CubicSpline
-
-    s = np.linspace(r_lo**2, r_hi**2, n + 1)
-    values = np.empty((n + 1, 3))
-    _smooth_part(np.sqrt(s), float(xi), float(q), float(c), values)
-    h = s[1] - s[0]
-    spline = CubicSpline(s, values, axis=0)
-    scale = h ** np.arange(3, -1, -1)  # polynomial in (s - s_i) -> in t
-    coef = np.ascontiguousarray(np.transpose(spline.c, (1, 2, 0)) * scale)
-    return float(s[0]), 1.0 / h, coef
-
-
 @njit(cache=True)
 def _real_space(dx, xi, q, c, out):
     for p in range(dx.shape[0]):

@@ -7,8 +7,8 @@ with zero mean flow, split by `ewald_kernels` into a real-space and a Fourier-sp
 - `method="direct"`: the reference. Real space over all pairs and enough images, Fourier space
   over an explicit ball of wave vectors, in float64; truncations erfc-small (about 1e-12 of the
   velocity scale). O(N^2); for N up to about 10^3.
-- `method="spectral"` (default): `FarFieldPlan`. Real space over the cell list (numba, kernel
-  evaluation fused with the accumulation); Fourier space by the particle mesh of
+- `method="spectral"` (default): `FarFieldPlan`. Real space by `ewald_real.RealSpaceSum`
+  (vectorized pair sum over a cell list); Fourier space by the particle mesh of
   `particle_mesh.FourierMesh` (spread, one real FFT, three inverse real FFTs, interpolate).
   O(N log N).
 """
@@ -20,9 +20,10 @@ import math
 import numpy as np
 from numba import njit
 
-from dipsim.cell_list import cell_pairs, cell_sort, cells_per_side, check_box, check_positions
+from dipsim.cell_list import check_box, check_positions
 from dipsim.errors import InputError
-from dipsim.ewald_kernels import fourier, pair_velocity, smooth_table, tabulated_pair_velocity
+from dipsim.ewald_kernels import fourier, pair_velocity
+from dipsim.ewald_real import RealSpaceSum
 from dipsim.mechanisms import check_mechanism, lambda4_strength, stokes_dipole_strength
 from dipsim.particle_mesh import FourierMesh
 
@@ -114,52 +115,6 @@ def direct_velocities(x, L: float, q: float, c: float, xi: float | None = None) 
 # --- spectral plan --------------------------------------------------------------------------
 
 
-@njit(cache=True)
-def _real_cells(xs, start, cpairs, shifts, L, rc2, xi, q, c, s_lo, inv_h, coef, u):
-    """Real-space sum over pairs closer than sqrt(rc2), in cell order; u[a] += K, u[b] -= K.
-    The kernel comes from the smooth-part table; pairs closer than sqrt(s_lo) exactly."""
-    one_cell = cpairs.shape[0] == 1
-    half = 0.5 * L
-    for p in range(cpairs.shape[0]):
-        c1 = cpairs[p, 0]
-        c2 = cpairs[p, 1]
-        s0 = shifts[p, 0] * L
-        s1 = shifts[p, 1] * L
-        s2 = shifts[p, 2] * L
-        for a in range(start[c1], start[c1 + 1]):
-            xa0 = xs[a, 0] - s0
-            xa1 = xs[a, 1] - s1
-            xa2 = xs[a, 2] - s2
-            u0 = 0.0
-            u1 = 0.0
-            u2 = 0.0
-            b0 = a + 1 if c1 == c2 else start[c2]
-            for b in range(b0, start[c2 + 1]):
-                d0 = xa0 - xs[b, 0]
-                d1 = xa1 - xs[b, 1]
-                d2 = xa2 - xs[b, 2]
-                if one_cell:  # minimum image of |d| < L, branch-free
-                    d0 -= L * ((d0 > half) - (d0 < -half))
-                    d1 -= L * ((d1 > half) - (d1 < -half))
-                    d2 -= L * ((d2 > half) - (d2 < -half))
-                r2 = d0 * d0 + d1 * d1 + d2 * d2
-                if r2 >= rc2:
-                    continue
-                if r2 >= s_lo:
-                    v0, v1, v2 = tabulated_pair_velocity(d0, d1, d2, r2, q, c, s_lo, inv_h, coef)
-                else:
-                    v0, v1, v2 = pair_velocity(d0, d1, d2, math.sqrt(r2), xi, q, c)
-                u0 += v0
-                u1 += v1
-                u2 += v2
-                u[b, 0] -= v0
-                u[b, 1] -= v1
-                u[b, 2] -= v2
-            u[a, 0] += u0
-            u[a, 1] += u1
-            u[a, 2] += u2
-
-
 class FarFieldPlan:
     """Reusable set-up of the spectral far field for n particles in a cubic box of side L.
 
@@ -167,7 +122,7 @@ class FarFieldPlan:
     Fourier one; r_cut a fixed multiple of the mean spacing (cost balance, measured in
     benchmarks/far_field.py), at most L/3, or L/2 for small N. The mesh (`mesh`, a
     `particle_mesh.FourierMesh`) is made once. r_cut overrides the cut-off; nthreads: threads
-    for the mesh (the velocities are bitwise the same for any number).
+    for both parts (the velocities are bitwise the same for any number).
     """
 
     def __init__(
@@ -199,45 +154,23 @@ class FarFieldPlan:
         self.xi = s_real / self.r_cut
         m_max = int(np.ceil(2.0 * self.xi * s_fourier * self.L / (2.0 * np.pi)))
         self.n_modes = 2 * m_max + 1  # odd: modes -m_max..m_max, every k with its -k
-        table_size = int(np.ceil(1024 * (1e-6 / self.tol) ** 0.25))
-        r_lo = min(1.0, 0.5 / self.xi)  # xi r_lo <= 0.5: no cancellation in free - real
-        self._table = smooth_table(self.xi, self.q, self.c, r_lo, self.r_cut, table_size)
-        reach = 2 if cells_per_side(self.L, self.r_cut, 2) > 1 else 1  # fewer candidate pairs
-        self._m_cells = cells_per_side(self.L, self.r_cut, reach)
-        self._cpairs, self._shifts = cell_pairs(self._m_cells, reach)
         if int(nthreads) < 1:
             raise InputError(f"nthreads: must be a positive integer, got {nthreads}")
-        self.mesh = FourierMesh(self.L, self.xi, self.q, self.c, m_max, self.tol, int(nthreads))
+        self.nthreads = int(nthreads)
+        args = (self.L, self.r_cut, self.xi, self.q, self.c)
+        self._real = RealSpaceSum(self.n, *args, self.tol, nthreads=self.nthreads)
+        self.mesh = FourierMesh(self.L, self.xi, self.q, self.c, m_max, self.tol, self.nthreads)
 
     def evaluate(self, x) -> np.ndarray:
         """Far-field velocities (N, 3) at positions x (N, 3) (any real values: wrapped)."""
-        xs, order, start = self._sorted(x)
-        u = np.empty((self.n, 3))
-        u[order] = self._real_sorted(xs, start) + self.fourier_part(xs)
-        return u
+        return self.real_part(x) + self.fourier_part(x)
 
     def real_part(self, x) -> np.ndarray:
-        """Real-space sum alone (N, 3) (for benchmarks and tests)."""
-        xs, order, start = self._sorted(x)
-        u = np.empty((self.n, 3))
-        u[order] = self._real_sorted(xs, start)
-        return u
-
-    def _sorted(self, x):
-        x = check_positions(x)
-        if x.shape[0] != self.n:
-            raise InputError(f"x: plan made for {self.n} particles, got {x.shape[0]}")
-        return cell_sort(x, self.L, self._m_cells)
-
-    def _real_sorted(self, xs, start) -> np.ndarray:
-        u = np.zeros((self.n, 3))
-        rc2 = self.r_cut * self.r_cut
-        args = (self.L, rc2, self.xi, self.q, self.c, *self._table, u)
-        _real_cells(xs, start, self._cpairs, self._shifts, *args)
-        return u
+        """Real-space sum alone (N, 3) (`ewald_real.RealSpaceSum`)."""
+        return self._real.evaluate(x)
 
     def fourier_part(self, x) -> np.ndarray:
-        """Fourier-space sum alone (N, 3) at positions x in [0, L)^3."""
+        """Fourier-space sum alone (N, 3) (`particle_mesh.FourierMesh`; x wrapped)."""
         return self.mesh.evaluate(x)
 
 
