@@ -15,6 +15,22 @@ def brute_min(x, L):
     return np.sqrt(np.min(np.einsum("kd,kd->k", dx, dx)))
 
 
+def gauss_seidel_sweeps(x, L, dc, sweeps):
+    """Reference: `sweeps` Melrose–Ball Gauss–Seidel sweeps over all pairs in (i, j) order,
+    each pair closer than dc pushed (dc - R)/2 apart from the current positions."""
+    x = np.array(x, dtype=np.float64)
+    for _ in range(sweeps):
+        for i in range(len(x)):
+            for j in range(i + 1, len(x)):
+                d = x[i] - x[j]
+                d -= L * np.rint(d / L)
+                r = np.sqrt(d @ d)
+                if r < dc:
+                    x[i] += 0.5 * (dc - r) / r * d
+                    x[j] -= 0.5 * (dc - r) / r * d
+    return x
+
+
 @pytest.mark.parametrize("theta", [0.0, 0.3, np.pi / 4, 1.2, np.pi / 2, 2.0, np.pi])
 def test_constructed_pair_is_pushed_to_contact_with_the_right_angle(theta):
     L, R = 20.0, 1.9
@@ -22,7 +38,7 @@ def test_constructed_pair_is_pushed_to_contact_with_the_right_angle(theta):
     centre = np.array([10.0, 10.0, 10.0])
     x = np.array([centre + 0.5 * R * d, centre - 0.5 * R * d])
     ev = resolve_overlaps(x, L, DC, TOL)
-    assert ev.converged and ev.iterations == 1
+    assert ev.converged and ev.iterations == 2  # the push, then the sweep that confirms it
     # each sphere moved (d_c - R)/2 along the line of centres, so the centre stays put
     # (atol: a few ulps of coordinates ~10)
     np.testing.assert_allclose(ev.positions[0] - x[0], 0.5 * (DC - R) * d, atol=1e-14)
@@ -76,6 +92,53 @@ def test_large_overlaps_rebuild_the_pair_list():
     assert ev.converged
     assert brute_min(ev.positions, L) >= DC - TOL
     assert {(0, 1), (1, 2)} <= set(zip(ev.contacts.i.tolist(), ev.contacts.j.tolist(), strict=True))
+
+
+@pytest.mark.parametrize("sweeps", [1, 2, 5])
+def test_sweeps_push_pairs_one_after_the_other_in_index_order(rng, sweeps):
+    # dense and overlapping: pushes interact, so the order and the use of current positions
+    # matter; R down to ~0.5 also moves spheres past skin/2 (rebuilds in mid-sweep)
+    n, L = 40, 7.5
+    x = rng.uniform(0, L, (n, 3))
+    ev = resolve_overlaps(x, L, DC, TOL, max_iterations=sweeps)
+    assert not ev.converged and ev.iterations == sweeps
+    # rtol: the same operations in the same order, up to the minimum-image arithmetic
+    np.testing.assert_allclose(ev.positions, gauss_seidel_sweeps(x, L, DC, sweeps), rtol=1e-13)
+
+
+def test_contacts_pushed_into_overlap_carry_their_R_when_pushed():
+    # 0-1 overlap; pushing 1 drives it into 2, which was clear of it after the move
+    L = 30.0
+    x = np.array([[10.0, 10.0, 10.0], [10.0, 10.0, 11.9], [10.0, 10.0, 13.95]])
+    ev = resolve_overlaps(x, L, DC, TOL)
+    assert ev.converged and brute_min(ev.positions, L) >= DC - TOL
+    assert (ev.contacts.i.tolist(), ev.contacts.j.tolist()) == ([0, 1], [1, 2])
+    pushed_1 = 11.9 + 0.5 * (DC - 1.9)
+    np.testing.assert_allclose(ev.contacts.R, [1.9, 13.95 - pushed_1], atol=1e-12)
+    assert 13.95 - 11.9 > DC and np.all(ev.contacts.R < DC)
+
+
+def test_interrupted_sweeps_give_the_result_of_an_uninterrupted_one(rng, monkeypatch):
+    # a list built on nearby positions (still valid for x) is rebuilt at other points of the
+    # sweeps than a fresh one; the results must be bitwise equal and match the reference
+    n, L = 60, 9.0
+    x = rng.uniform(0, L, (n, 3))
+    builds = []
+    original = ExcludedVolume._build
+    monkeypatch.setattr(
+        ExcludedVolume, "_build", lambda self, y: builds.append(1) or original(self, y)
+    )
+    stale = ExcludedVolume(L, DC, TOL, 3)
+    stale._build(x + rng.uniform(-0.06, 0.06, (n, 3)))  # every sphere within skin/2 of x
+    builds.clear()
+    a = stale(x)
+    rebuilds_a = len(builds)
+    builds.clear()
+    b = resolve_overlaps(x, L, DC, TOL, max_iterations=3)
+    assert len(builds) > 1 and rebuilds_a > 1 and len(builds) != rebuilds_a
+    np.testing.assert_array_equal(a.positions, b.positions)
+    np.testing.assert_array_equal(a.contacts.R, b.contacts.R)
+    np.testing.assert_allclose(a.positions, gauss_seidel_sweeps(x, L, DC, 3), rtol=1e-13)
 
 
 def test_iteration_limit_is_reported(rng):

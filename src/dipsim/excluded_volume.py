@@ -3,16 +3,20 @@
 After each unconstrained move every pair closer than the contact distance d_c feels
 U = k (d_c - R)^2 / 2 with k = 3 pi eta a / dt. Its force k (d_c - R) over the Stokes drag
 6 pi eta a, times dt, moves each sphere (d_c - R)/2 apart along the line of centres, which puts
-an isolated pair exactly at contact. All overlapping pairs are corrected at once (their
-displacements add up) and the sweep is repeated until the closest pair is within the tolerance
-of contact, R >= d_c - tol, or the iteration limit is reached (reported, never silent). After
-the first sweep only pairs with a sphere that moved are looked at again.
+an isolated pair exactly at contact. The pairs are corrected one after the other in a fixed
+order, (i, j) ascending, each from the current positions (a nonlinear Gauss–Seidel sweep, the
+projection order of constraint solvers; it needs about half the sweeps of the simultaneous,
+Jacobi form at phi = 0.3-0.59), and the sweep is repeated until the closest pair is within the
+tolerance of contact, R >= d_c - tol, or the iteration limit is reached (reported, never
+silent). The configuration is measured (every pair) before the first sweep and after a sweep
+that met no pair closer than d_c - tol, so a converged call ends with one confirming sweep.
 
 Candidate pairs come from a Verlet list (pairs within d_c + skin, from the cell list), kept by
 :class:`ExcludedVolume` across calls until some sphere has moved skin/2 since it was built, so
-no overlap can be missed. The list is sorted by (i, j), so the displacements are summed in the
-same order whatever the list holds: the result does not depend on when it was rebuilt (a
-resumed run is bitwise equal to an uninterrupted one).
+no overlap can be missed; a push that takes a sphere that far interrupts the sweep, the list
+is rebuilt and the sweep goes on after that pair. Pairs that never come closer than d_c are
+no-ops, so the pushes, their order and the result do not depend on what the list holds or
+when it was rebuilt (a resumed run is bitwise equal to an uninterrupted one).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from dipsim.cell_list import neighbor_pairs
 from dipsim.trajectory import Contacts
 
 SKIN = 0.25  # units a: width of the Verlet shell around d_c
+SWEEP_SKIN = 0.04  # units a: shell of the per-call sweep list (EV moves are ~0.01 at dt = 0.01)
 
 
 @dataclass(frozen=True)
@@ -44,100 +49,128 @@ class ExcludedVolumeResult:
 
 
 @njit(cache=True)
-def _incidence(n, ci, cj):
-    """CSR list of the pairs each sphere belongs to: pairs of p are adj[start[p]:start[p+1]]."""
-    start = np.zeros(n + 1, np.int64)
-    for k in range(ci.shape[0]):
-        start[ci[k] + 1] += 1
-        start[cj[k] + 1] += 1
-    for p in range(n):
-        start[p + 1] += start[p]
-    fill = start[:-1].copy()
-    adj = np.empty(2 * ci.shape[0], np.int64)
-    for k in range(ci.shape[0]):
-        adj[fill[ci[k]]] = k
-        fill[ci[k]] += 1
-        adj[fill[cj[k]]] = k
-        fill[cj[k]] += 1
-    return start, adj
+def _separation(x, L, inv_l, i, j):
+    """Minimum-image x_i - x_j and its length."""
+    d0 = x[i, 0] - x[j, 0]
+    d1 = x[i, 1] - x[j, 1]
+    d2 = x[i, 2] - x[j, 2]
+    d0 -= L * np.rint(d0 * inv_l)
+    d1 -= L * np.rint(d1 * inv_l)
+    d2 -= L * np.rint(d2 * inv_l)
+    return d0, d1, d2, np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
 
 
 @njit(cache=True)
-def _relax(x, L, ci, cj, start, adj, dc, tol, max_iter, max_move, moved, first_r, theta):
-    """Sweep the candidate pairs (ci, cj) in place; returns (iterations, status, R_min).
+def _measure(x, L, ci, cj, sep):
+    """sep[k] = (separation, R) of every candidate pair; returns the smallest R."""
+    inv_l = 1.0 / L
+    r_min = np.inf
+    for k in range(ci.shape[0]):
+        sep[k, 0], sep[k, 1], sep[k, 2], sep[k, 3] = _separation(x, L, inv_l, ci[k], cj[k])
+        r_min = min(r_min, sep[k, 3])
+    return r_min
 
-    status 0: converged; 1: iteration limit; 2: a sphere has moved max_move since the list was
-    built (``moved`` holds those displacements; rebuild the list). first_r / theta: R before
-    the first correction of each pair and its angle to z (NaN if never corrected).
+
+@njit(cache=True)
+def _closer_than(x, L, ci, cj, r_sel):
+    """The candidate pairs (ci, cj) with R < r_sel, in list order."""
+    inv_l = 1.0 / L
+    keep = np.empty(ci.shape[0], np.bool_)
+    for k in range(ci.shape[0]):
+        keep[k] = _separation(x, L, inv_l, ci[k], cj[k])[3] < r_sel
+    return ci[keep], cj[keep]
+
+
+@njit(cache=True)
+def _theta(dz, r):
+    """Theta = arccos(|R_z| / R) in [0, pi/2] (0 for coincident centres)."""
+    return np.arccos(min(1.0, abs(dz) / r)) if r > 0 else 0.0
+
+
+@njit(cache=True)
+def _gauss_seidel(
+    x, L, ci, cj, dc, tol, max_iter, state, sweep_min, max_move, moved, first_r, theta
+):
+    """Gauss–Seidel sweeps of the Melrose–Ball push over the candidate pairs in list order.
+
+    Each pair closer than d_c, taken in turn, moves its spheres (d_c - R)/2 apart along the
+    line of centres (so later pairs see the pushes of earlier ones). The configuration is
+    measured (every pair's R) before the first sweep, after a sweep in which no pair was
+    closer than d_c - tol when it was reached, and at the iteration limit; it has converged
+    when the measured R_min >= d_c - tol.
+
+    ``state`` = [sweeps done, key i N + j of the last pair done in the sweep to continue or
+    -1] and ``sweep_min`` = [that sweep's smallest R so far] carry an interrupted sweep across
+    a list rebuild. Returns (status, R_min). status 0: converged; 1: iteration limit; 2: a
+    push has moved a sphere max_move since the list was built (``moved`` holds those
+    displacements; rebuild the list and call again). first_r / theta: R and Theta of
+    each pair before its first push (NaN if never pushed); the pairs closer than d_c after
+    the unconstrained move get theirs from that configuration, before any push.
     """
     n = x.shape[0]
     k_pairs = ci.shape[0]
+    inv_l = 1.0 / L
+    max_move2 = max_move * max_move
     sep = np.empty((k_pairs, 4))
-    dirty = np.ones(k_pairs, np.bool_)
-    disp = np.zeros((n, 3))
-    pushed = np.zeros(n, np.bool_)
-    plist = np.empty(n, np.int64)
-    it = 0
-    status = 0
+    it, resume, s_min = state[0], state[1], sweep_min[0]
+    k0 = 0
+    if resume < 0:
+        r_min = _measure(x, L, ci, cj, sep)
+        if r_min >= dc - tol or it == max_iter:
+            return 0 if r_min >= dc - tol else 1, r_min
+        if it == 0:
+            for k in range(k_pairs):
+                if sep[k, 3] < dc:
+                    first_r[k] = sep[k, 3]
+                    theta[k] = _theta(sep[k, 2], sep[k, 3])
+    else:
+        while k0 < k_pairs and ci[k0] * n + cj[k0] <= resume:
+            k0 += 1
     while True:
-        violated = False
-        for k in range(k_pairs):
-            if not dirty[k]:
-                continue
+        if resume < 0:
+            it += 1
+            s_min = np.inf
+        resume = -1
+        for k in range(k0, k_pairs):
             i, j = ci[k], cj[k]
-            for d in range(3):
-                v = x[i, d] - x[j, d]
-                sep[k, d] = v - L * np.rint(v / L)
-            r = np.sqrt(sep[k, 0] ** 2 + sep[k, 1] ** 2 + sep[k, 2] ** 2)
-            sep[k, 3] = r
-            violated = violated or r < dc - tol
-        if not violated:
-            break
-        if it == max_iter:
-            status = 1
-            break
-        n_pushed = 0
-        for k in range(k_pairs):
-            r = sep[k, 3]
-            if not dirty[k] or r >= dc:
+            d0, d1, d2, r = _separation(x, L, inv_l, i, j)
+            s_min = min(s_min, r)
+            if r >= dc:
                 continue
-            i, j = ci[k], cj[k]
             if np.isnan(first_r[k]):
                 first_r[k] = r
-                theta[k] = np.arccos(min(1.0, abs(sep[k, 2]) / r)) if r > 0 else 0.0
-            for p in (i, j):
-                if not pushed[p]:
-                    pushed[p] = True
-                    plist[n_pushed] = p
-                    n_pushed += 1
+                theta[k] = _theta(d2, r)
             if r > 0:
                 s = 0.5 * (dc - r) / r
-                for d in range(3):
-                    disp[i, d] += s * sep[k, d]
-                    disp[j, d] -= s * sep[k, d]
+                d0, d1, d2 = s * d0, s * d1, s * d2
             else:  # coincident centres: any direction will do, take the field axis
-                disp[i, 2] += 0.5 * dc
-                disp[j, 2] -= 0.5 * dc
-        it += 1
-        dirty[:] = False
-        worst = 0.0
-        for q in range(n_pushed):
-            p = plist[q]
-            for d in range(3):
-                x[p, d] += disp[p, d]
-                moved[p, d] += disp[p, d]
-                disp[p, d] = 0.0
-            pushed[p] = False
-            worst = max(worst, moved[p, 0] ** 2 + moved[p, 1] ** 2 + moved[p, 2] ** 2)
-            for a in range(start[p], start[p + 1]):
-                dirty[adj[a]] = True
-        if worst > max_move * max_move:
-            status = 2
-            break
-    r_min = np.inf
-    for k in range(k_pairs):
-        r_min = min(r_min, sep[k, 3])
-    return it, status, r_min
+                d0, d1, d2 = 0.0, 0.0, 0.5 * dc
+            x[i, 0] += d0
+            x[i, 1] += d1
+            x[i, 2] += d2
+            x[j, 0] -= d0
+            x[j, 1] -= d1
+            x[j, 2] -= d2
+            moved[i, 0] += d0
+            moved[i, 1] += d1
+            moved[i, 2] += d2
+            moved[j, 0] -= d0
+            moved[j, 1] -= d1
+            moved[j, 2] -= d2
+            mi = moved[i, 0] ** 2 + moved[i, 1] ** 2 + moved[i, 2] ** 2
+            mj = moved[j, 0] ** 2 + moved[j, 1] ** 2 + moved[j, 2] ** 2
+            if max(mi, mj) > max_move2:
+                state[0], state[1], sweep_min[0] = it, ci[k] * n + cj[k], s_min
+                return 2, np.inf
+        k0 = 0
+        if s_min >= dc:  # nothing was pushed: the sweep was a measurement
+            state[0] = it
+            return 0, s_min
+        if s_min >= dc - tol or it == max_iter:
+            r_min = _measure(x, L, ci, cj, sep)
+            if r_min >= dc - tol or it == max_iter:
+                state[0] = it
+                return 0 if r_min >= dc - tol else 1, r_min
 
 
 class ExcludedVolume:
@@ -158,6 +191,11 @@ class ExcludedVolume:
         self.tol = float(tolerance)
         self.max_iterations = int(max_iterations)
         self.r_cut = min(self.dc + SKIN, 0.5 * self.L)
+        # pairs closer than d_c + w now are swept; the Verlet list holds all of them while no
+        # sphere has moved (skin - w)/2 since it was built, and those closer than d_c during
+        # the sweeps while none has moved w/2 since the sweep list was taken
+        self._w = min(SWEEP_SKIN, 0.5 * (self.r_cut - self.dc))
+        self._half_skin = 0.5 * (self.r_cut - self.dc - self._w)
         self._ref = None
 
     def _build(self, x):
@@ -165,53 +203,56 @@ class ExcludedVolume:
         order = np.argsort(ci * len(x) + cj, kind="stable")
         self._ci = np.ascontiguousarray(ci[order])
         self._cj = np.ascontiguousarray(cj[order])
-        self._start, self._adj = _incidence(len(x), self._ci, self._cj)
         self._ref = x.copy()
+
+    def _sweep_list(self, x):
+        """The pairs closer than d_c + w now, from the Verlet list (rebuilt first if a sphere
+        has moved (skin - w)/2 since it was built)."""
+        moved = x - self._ref
+        moved -= self.L * np.rint(moved / self.L)
+        if np.max(np.einsum("pd,pd->p", moved, moved), initial=0.0) > self._half_skin**2:
+            self._build(x)
+        return _closer_than(x, self.L, self._ci, self._cj, self.dc + self._w)
 
     def __call__(self, x, step: int = 0) -> ExcludedVolumeResult:
         """Push overlapping spheres apart until min R >= d_c - tol (Melrose & Ball 1993).
 
         x: (N, 3) positions (unwrapped or not; separations are minimum-image). Contacts carry
-        ``step``, the pair (i < j), R before its first correction and
-        Theta = arccos(|R_z| / R) in [0, pi/2].
+        ``step``, the pair (i < j), R before its first push and Theta = arccos(|R_z| / R) in
+        [0, pi/2].
         """
         x = np.array(x, dtype=np.float64, order="C")
-        L = self.L
         if self._ref is None or self._ref.shape != x.shape:
             self._build(x)
-        half_skin = 0.5 * (self.r_cut - self.dc)
-        found = []  # per pass: (i, j, R before correction, theta) of the pairs it corrected
-        iterations = 0
+        found = []  # per sweep list: (i, j, R before correction, theta) of the pairs it pushed
+        state = np.array([0, -1], np.int64)  # sweeps done, where to resume an interrupted sweep
+        sweep_min = np.array([np.inf])
         while True:
-            moved = x - self._ref
-            moved -= L * np.rint(moved / L)
-            if np.max(np.einsum("pd,pd->p", moved, moved), initial=0.0) > half_skin**2:
-                self._build(x)
-                moved[:] = 0.0
-            first_r = np.full(len(self._ci), np.nan)
-            theta = np.full(len(self._ci), np.nan)
-            it, status, r_min = _relax(
+            ci, cj = self._sweep_list(x)
+            first_r = np.full(len(ci), np.nan)
+            theta = np.full(len(ci), np.nan)
+            status, r_min = _gauss_seidel(
                 x,
-                L,
-                self._ci,
-                self._cj,
-                self._start,
-                self._adj,
+                self.L,
+                ci,
+                cj,
                 self.dc,
                 self.tol,
-                self.max_iterations - iterations,
-                half_skin,
-                moved,
+                self.max_iterations,
+                state,
+                sweep_min,
+                0.5 * self._w,
+                np.zeros_like(x),
                 first_r,
                 theta,
             )
-            iterations += it
             hit = ~np.isnan(first_r)
-            found.append((self._ci[hit], self._cj[hit], first_r[hit], theta[hit]))
+            found.append((ci[hit], cj[hit], first_r[hit], theta[hit]))
             if status != 2:
                 break
+        iterations = int(state[0])
         i, j, R, th = (np.concatenate(a) for a in zip(*found, strict=True))
-        # one record per pair (its first correction), ordered by (i, j)
+        # one record per pair (its first push), ordered by (i, j)
         _, first = np.unique(i * len(x) + j, return_index=True)
         contacts = Contacts(
             step=np.full(len(first), step, np.int64),
