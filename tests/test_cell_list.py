@@ -5,6 +5,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from dipsim import cell_list
 from dipsim.cell_list import cell_pairs, cells_per_side, neighbor_pairs
 from dipsim.errors import InputError
 
@@ -63,6 +64,30 @@ def test_positions_on_the_box_edges():
     L = 6.0
     x = np.array([[0.0, 0.0, 0.0], [L - 1e-15, 0.0, 0.0], [-1e-17, 3.0, 3.0], [L, 3.0, 1.0]])
     assert_same_pairs(x, L, 3.0)
+
+
+def test_dense_near_contact_search_goes_on_where_its_buffers_filled_up(rng, monkeypatch):
+    # a jittered simple cubic lattice at spacing 2.01: 3 pairs per sphere within 2.1, more
+    # than the mean-density estimate the buffers start from holds, so they grow mid-pass
+    side, a, r_cut = 10, 2.01, 2.1
+    L = side * a
+    grid = np.stack(np.meshgrid(*[np.arange(side)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    x = a * grid + rng.uniform(-0.004, 0.004, grid.shape)
+    calls = []
+    kernel = cell_list._pairs
+    monkeypatch.setattr(
+        cell_list, "_pairs", lambda *args: calls.append(int(args[-2])) or kernel(*args)
+    )
+    n = len(x)
+    estimate = 0.5 * n * (n - 1) * 4 / 3 * np.pi * r_cut**3 / L**3
+    count = assert_same_pairs(x, L, r_cut)
+    assert count == 3 * n and count > 1.2 * estimate + 64
+    # the buffers filled up once and the search went on with the pairs found so far
+    assert len(calls) == 2 and calls[0] == 0 and 0 < calls[1] < count
+    i, j, dx = neighbor_pairs(x, L, r_cut)  # without distances: same pairs
+    i_r, j_r, dx_r, _ = neighbor_pairs(x, L, r_cut, return_distances=True)
+    np.testing.assert_array_equal(np.stack([i, j]), np.stack([i_r, j_r]))
+    np.testing.assert_array_equal(dx, dx_r)
 
 
 @given(

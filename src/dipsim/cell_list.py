@@ -113,25 +113,30 @@ def cell_pairs(m: int, reach: int = 1):
 
 
 @njit(cache=True)
-def _pairs(xs, order, start, cpairs, shifts, L, rc2, cap, ii, jj, dd, rr):
-    """Fill up to cap pairs closer than sqrt(rc2) (distances too if rr is not empty); return
-    how many there are in all. One cell (m = 1) takes the minimum image pair by pair."""
-    count = 0
+def _pairs(xs, order, start, cpairs, shifts, L, rc2, ii, jj, dd, rr, count, resume):
+    """Append pairs closer than sqrt(rc2) (distances too if rr is not empty) from pair number
+    ``count`` on, until the buffers are full; return the new count. ``resume`` = (cell pair,
+    a, b) where the search goes on, updated when it stops early (cell pair = len(cpairs) when
+    done). One cell (m = 1) takes the minimum image pair by pair."""
+    cap = ii.shape[0]
     one_cell = cpairs.shape[0] == 1
     half = 0.5 * L
     want_r = rr.shape[0] > 0
-    for q in range(cpairs.shape[0]):
+    q0, a0, b0 = resume[0], resume[1], resume[2]
+    for q in range(q0, cpairs.shape[0]):
         c1 = cpairs[q, 0]
         c2 = cpairs[q, 1]
         s0 = shifts[q, 0] * L
         s1 = shifts[q, 1] * L
         s2 = shifts[q, 2] * L
-        for a in range(start[c1], start[c1 + 1]):
+        for a in range(a0 if q == q0 else start[c1], start[c1 + 1]):
             xa0 = xs[a, 0] - s0
             xa1 = xs[a, 1] - s1
             xa2 = xs[a, 2] - s2
-            b0 = a + 1 if c1 == c2 else start[c2]
-            for b in range(b0, start[c2 + 1]):
+            b_first = a + 1 if c1 == c2 else start[c2]
+            if q == q0 and a == a0 and b0 >= 0:
+                b_first = b0
+            for b in range(b_first, start[c2 + 1]):
                 d0 = xa0 - xs[b, 0]
                 d1 = xa1 - xs[b, 1]
                 d2 = xa2 - xs[b, 2]
@@ -142,20 +147,23 @@ def _pairs(xs, order, start, cpairs, shifts, L, rc2, cap, ii, jj, dd, rr):
                 r2 = d0 * d0 + d1 * d1 + d2 * d2
                 if r2 >= rc2:
                     continue
-                if count < cap:
-                    i = order[a]
-                    j = order[b]
-                    if i > j:
-                        i, j = j, i
-                        d0, d1, d2 = -d0, -d1, -d2
-                    ii[count] = i
-                    jj[count] = j
-                    dd[count, 0] = d0
-                    dd[count, 1] = d1
-                    dd[count, 2] = d2
-                    if want_r:
-                        rr[count] = np.sqrt(r2)
+                if count == cap:
+                    resume[0], resume[1], resume[2] = q, a, b
+                    return count
+                i = order[a]
+                j = order[b]
+                if i > j:
+                    i, j = j, i
+                    d0, d1, d2 = -d0, -d1, -d2
+                ii[count] = i
+                jj[count] = j
+                dd[count, 0] = d0
+                dd[count, 1] = d1
+                dd[count, 2] = d2
+                if want_r:
+                    rr[count] = np.sqrt(r2)
                 count += 1
+    resume[0] = cpairs.shape[0]
     return count
 
 
@@ -175,17 +183,23 @@ def neighbor_pairs(x, L, r_cut: float, return_distances: bool = False):
     xs, order, start = cell_sort(x, L, m)
     cpairs, shifts = cell_pairs(m)
     n = x.shape[0]
-    # Capacity from the mean density (plus slack); a clustered configuration triggers one rerun.
+    # Buffers sized from the mean density's pair count; when they fill up (a dense
+    # near-contact search), they grow and the search goes on where it stopped.
     mean = 0.5 * n * (n - 1) * min(1.0, 4.0 / 3.0 * np.pi * r_cut**3 / L**3)
     cap = int(1.2 * mean) + 64
+    bufs = [np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty((cap, 3))]
+    bufs.append(np.empty(cap if return_distances else 0))
+    resume = np.array([0, 0, -1], np.int64)
+    count = 0
     while True:
-        ii = np.empty(cap, dtype=np.int64)
-        jj = np.empty(cap, dtype=np.int64)
-        dd = np.empty((cap, 3))
-        rr = np.empty(cap if return_distances else 0)
-        count = _pairs(xs, order, start, cpairs, shifts, L, r_cut * r_cut, cap, ii, jj, dd, rr)
-        if count <= cap:
+        count = _pairs(xs, order, start, cpairs, shifts, L, r_cut * r_cut, *bufs, count, resume)
+        if resume[0] == len(cpairs):
             break
-        cap = count
-    out = (ii[:count], jj[:count], dd[:count])
-    return (*out, rr[:count]) if return_distances else out
+        grow = cap // 2 + 64
+        bufs = [
+            np.concatenate([b, np.empty((grow if len(b) else 0,) + b.shape[1:], b.dtype)])
+            for b in bufs
+        ]
+        cap += grow
+    out = (bufs[0][:count], bufs[1][:count], bufs[2][:count])
+    return (*out, bufs[3][:count]) if return_distances else out
