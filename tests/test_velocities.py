@@ -5,8 +5,17 @@ import pytest
 
 import dipsim
 from dipsim.errors import InputError
-from dipsim.mechanisms import far_field_pair_functions
-from dipsim.velocities import VelocityModel, pair_velocity
+from dipsim.ewald_kernels import real_space
+from dipsim.mechanisms import far_field_pair_functions, lambda4_strength, stokes_dipole_strength
+from dipsim.packing import random_packing
+from dipsim.velocities import (
+    NearField,
+    VelocityModel,
+    far_field_coefficients,
+    near_field_correction,
+    pair_velocity,
+)
+from standins import brute_pairs
 
 
 def _pair(r, theta, L):
@@ -96,3 +105,59 @@ def test_cutoff_zero_is_far_field(rng):
 def test_bad_cutoff_is_rejected(cutoff):
     with pytest.raises(InputError, match="near_field_cutoff"):
         VelocityModel(10, 20.0, near_field_cutoff=cutoff)
+
+
+def _brute_near_field(x, L, mechanism, cutoff):
+    """sum_beta [exact - far](R_alpha_beta) over all minimum-image pairs closer than cutoff,
+    the far field being the xi = 0 Ewald real-space kernel."""
+    i, j, dx = brute_pairs(x, L, cutoff)
+    exact = pair_velocity(dx, *dipsim.pair_functions(np.linalg.norm(dx, axis=1), mechanism))
+    strengths = stokes_dipole_strength(mechanism), lambda4_strength(mechanism)
+    du = exact - real_space(dx, 0.0, *strengths)
+    np.testing.assert_allclose(near_field_correction(dx, mechanism), du, rtol=1e-12, atol=1e-15)
+    u = np.zeros_like(x)
+    np.add.at(u, i, du)
+    np.add.at(u, j, -du)
+    return u
+
+
+@pytest.mark.parametrize("mechanism", ["dip", "icep", "dep"])
+def test_far_field_coefficients_give_the_far_field_pair_functions(rng, mechanism):
+    r = rng.uniform(2.0, 50.0, 200)
+    k = far_field_coefficients(mechanism)
+    want = np.array(far_field_pair_functions(r, mechanism))
+    # rtol: a few roundings of r^-2 and r^-4 (the coefficients are exact)
+    np.testing.assert_allclose(k[0][:, None] / r**2 + k[1][:, None] / r**4, want, rtol=1e-14)
+
+
+@pytest.mark.parametrize("phi", [0.1, 0.55])
+def test_near_field_plan_matches_the_pairwise_sum(phi):
+    n = 150
+    L = (n * 4 / 3 * np.pi / phi) ** (1 / 3)
+    x, _ = random_packing(n, L, 2.005, seed=3)
+    plan = NearField(L, "dip", 4.0)
+    u = plan(x)
+    want = _brute_near_field(x, L, "dip", 4.0)
+    # atol: summation-order round-off of ~10 O(1) terms per sphere
+    np.testing.assert_allclose(u, want, rtol=0, atol=1e-13 * np.abs(want).max())
+    assert np.abs(want).max() > 1e-3
+
+
+def test_near_field_plan_does_not_depend_on_its_pair_list(rng):
+    # small moves keep the Verlet list, large ones rebuild it; either way the result is that
+    # of a fresh plan, bitwise, and the brute-force sum
+    x, L = _suspension(rng, 120, 0.3)
+    plan = NearField(L, "dip", 4.0)
+    plan(x)
+    rebuilt = []
+    build = plan._build
+    plan._build = lambda y: rebuilt.append(1) or build(y)
+    for shift in (0.002, 0.002, 0.3, 0.002):  # 0.3 > skin/2: a rebuild
+        # jiggle below the closest gap (no pair closer than 2, as the table needs), then
+        # translate all by `shift` (wrapped into the box)
+        x = np.mod(x + rng.uniform(-1e-3, 1e-3, x.shape) + shift, L)
+        u = plan(x)
+        np.testing.assert_array_equal(u, NearField(L, "dip", 4.0)(x))
+        want = _brute_near_field(x, L, "dip", 4.0)
+        np.testing.assert_allclose(u, want, rtol=0, atol=1e-13 * np.abs(want).max())
+    assert len(rebuilt) == 1

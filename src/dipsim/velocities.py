@@ -4,42 +4,153 @@
               + sum_{beta: r < r_nf} ([M_exact - M_far](R_alpha_beta) : E0E0)
 
 with M : E0E0 = [A cos^2 Theta + B] d + C cos Theta (e - cos Theta d), R the minimum-image
-separation, and M_far exactly the free-space kernel that the Ewald sum carries for that pair
-(Park & Saintillan, JFM 662, 2010, section 3). The correction is odd in d, so it moves the two
-spheres of a pair in opposite directions and the sum of all velocities stays zero.
+separation, and M_far the free-space O(lambda^4) kernel, i.e. the (A, B, C) of
+:func:`dipsim.mechanisms.far_field_pair_functions`, which is the xi = 0 real-space kernel
+that the Ewald sum carries for that pair (tests/test_ewald_kernels.py checks they agree; Park &
+Saintillan, JFM 662, 2010, section 3). The correction is odd in d, so it moves the two spheres
+of a pair in opposite directions and the sum of all velocities stays zero.
+
+The corrections come from a Verlet list of the pairs within r_nf + skin (kept by
+:class:`NearField` until a sphere has moved skin/2), sorted by (i, j) and summed in that order:
+the result depends on the positions only, not on when the list was built.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from dipsim.cell_list import neighbor_pairs
 from dipsim.errors import InputError
-from dipsim.ewald_kernels import real_space
-from dipsim.far_field import FarFieldPlan, strengths
-from dipsim.mechanisms import check_mechanism
+from dipsim.far_field import FarFieldPlan
+from dipsim.mechanisms import check_mechanism, far_field_pair_functions
 from dipsim.pair_table import pair_functions
+
+NEAR_FIELD_SKIN = 0.3  # units a: Verlet shell of the near-field pair list
+
+
+@njit(cache=True, inline="always")
+def _pair_velocity(d0, d1, d2, r, a, b, c):
+    """[a cos^2 + b] d + c cos (e - cos d) for the separation (d0, d1, d2) of length r."""
+    inv_r = 1.0 / r
+    cos = d2 * inv_r
+    radial = ((a - c) * cos * cos + b) * inv_r
+    return radial * d0, radial * d1, radial * d2 + c * cos
+
+
+@njit(cache=True)
+def _pair_velocities(dx, r, a, b, c, out):
+    for k in range(dx.shape[0]):
+        out[k, 0], out[k, 1], out[k, 2] = _pair_velocity(
+            dx[k, 0], dx[k, 1], dx[k, 2], r[k], a[k], b[k], c[k]
+        )
 
 
 def pair_velocity(dx: np.ndarray, A, B, C) -> np.ndarray:
     """Velocity of alpha due to beta, [A cos^2 + B] d + C cos (e - cos d), for R = dx (K, 3)."""
-    r = np.linalg.norm(dx, axis=1)
-    d = dx / r[:, None]
-    cos = d[:, 2]
-    u = ((A * cos**2 + B) - C * cos**2)[:, None] * d
-    u[:, 2] += C * cos
-    return u
+    dx = np.ascontiguousarray(dx, dtype=np.float64)
+    out = np.empty_like(dx)
+    r = np.sqrt(np.einsum("kd,kd->k", dx, dx))
+    args = (np.ascontiguousarray(np.broadcast_to(v, r.shape), dtype=np.float64) for v in (A, B, C))
+    _pair_velocities(dx, r, *args, out)
+    return out
 
 
 def near_field_correction(dx: np.ndarray, mechanism: str) -> np.ndarray:
-    """[exact - far field] pair velocity of alpha for separations dx = x_alpha - x_beta (K, 3).
-
-    The far field subtracted is the xi = 0 real-space Ewald kernel, i.e. exactly the free-space
-    term that the periodic sum carries for this pair.
-    """
+    """[exact - far field] pair velocity of alpha for separations dx = x_alpha - x_beta (K, 3)."""
     r = np.linalg.norm(dx, axis=1)
-    exact = pair_velocity(dx, *pair_functions(r, mechanism=mechanism))
-    return exact - real_space(dx, 0.0, *strengths(mechanism))
+    exact = pair_functions(r, mechanism=mechanism)
+    far = far_field_pair_functions(r, mechanism)
+    return pair_velocity(dx, *(e - f for e, f in zip(exact, far, strict=True)))
+
+
+def far_field_coefficients(mechanism: str) -> np.ndarray:
+    """(2, 3) array k with far-field (A, B, C) = k[0] r^-2 + k[1] r^-4, read off
+    :func:`dipsim.mechanisms.far_field_pair_functions` at r = 1 and 2 (exact in binary for
+    its coefficients, multiples of 1/8)."""
+    f1, f2 = np.array(far_field_pair_functions(np.array([1.0, 2.0]), mechanism)).T
+    k4 = (f1 - 4.0 * f2) / 3.0 * 4.0
+    return np.array([f1 - k4, k4])
+
+
+@njit(cache=True)
+def _closer_than(x, L, ci, cj, r_cut):
+    """(k, dx, r) of the listed pairs k with minimum-image R = x_i - x_j shorter than r_cut."""
+    inv_l = 1.0 / L
+    sel = np.empty(ci.shape[0], np.int64)
+    dx = np.empty((ci.shape[0], 3))
+    r = np.empty(ci.shape[0])
+    count = 0
+    for k in range(ci.shape[0]):
+        r2 = 0.0
+        for d in range(3):
+            v = x[ci[k], d] - x[cj[k], d]
+            v -= L * np.rint(v * inv_l)
+            dx[count, d] = v
+            r2 += v * v
+        if r2 < r_cut * r_cut:
+            sel[count] = k
+            r[count] = np.sqrt(r2)
+            count += 1
+    return sel[:count], dx[:count], r[:count]
+
+
+@njit(cache=True)
+def _scatter(ci, cj, sel, dx, r, exact, far, u):
+    """u_i += v, u_j -= v for each selected pair, v the pair velocity of (A, B, C) = exact[:, p]
+    minus the far field far[0] r^-2 + far[1] r^-4."""
+    for p in range(sel.shape[0]):
+        i, j = ci[sel[p]], cj[sel[p]]
+        r2 = 1.0 / (r[p] * r[p])
+        r4 = r2 * r2
+        a = exact[0, p] - (far[0, 0] * r2 + far[1, 0] * r4)
+        b = exact[1, p] - (far[0, 1] * r2 + far[1, 1] * r4)
+        c = exact[2, p] - (far[0, 2] * r2 + far[1, 2] * r4)
+        v0, v1, v2 = _pair_velocity(dx[p, 0], dx[p, 1], dx[p, 2], r[p], a, b, c)
+        u[i, 0] += v0
+        u[i, 1] += v1
+        u[i, 2] += v2
+        u[j, 0] -= v0
+        u[j, 1] -= v1
+        u[j, 2] -= v2
+
+
+class NearField:
+    """Sum of the near-field corrections on each of N spheres, pairs closer than ``cutoff``.
+
+    Keeps a Verlet list (a cache: results do not depend on it) between calls.
+    """
+
+    def __init__(self, box_length: float, mechanism: str, cutoff: float):
+        self.L = float(box_length)
+        self.mechanism = check_mechanism(mechanism)
+        self.cutoff = float(cutoff)
+        self.r_list = min(self.cutoff + NEAR_FIELD_SKIN, 0.5 * self.L)
+        self._far = far_field_coefficients(self.mechanism)
+        self._ref = None
+
+    def _build(self, x):
+        ci, cj, _ = neighbor_pairs(x, self.L, self.r_list)
+        order = np.argsort(ci * len(x) + cj)  # keys are distinct
+        self._ci = np.ascontiguousarray(ci[order])
+        self._cj = np.ascontiguousarray(cj[order])
+        self._ref = x.copy()
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        if self._ref is None or self._ref.shape != x.shape:
+            self._build(x)
+        else:
+            moved = x - self._ref
+            moved -= self.L * np.rint(moved / self.L)
+            half_skin = 0.5 * (self.r_list - self.cutoff)
+            if np.max(np.einsum("pd,pd->p", moved, moved), initial=0.0) > half_skin**2:
+                self._build(x)
+        sel, dx, r = _closer_than(x, self.L, self._ci, self._cj, self.cutoff)
+        exact = np.array(pair_functions(r, mechanism=self.mechanism))
+        u = np.zeros_like(x)
+        _scatter(self._ci, self._cj, sel, dx, r, exact, self._far, u)
+        return u
 
 
 class VelocityModel:
@@ -67,18 +178,14 @@ class VelocityModel:
         self.box_length = float(box_length)
         self.near_field_cutoff = float(near_field_cutoff)
         self.far_field = FarFieldPlan(n_particles, box_length, mechanism=mechanism, tol=tol)
+        if self.near_field_cutoff:
+            self._near = NearField(box_length, mechanism, near_field_cutoff)
 
     def near_field(self, x: np.ndarray) -> np.ndarray:
         """Sum of the near-field corrections on each particle (N, 3)."""
-        u = np.zeros_like(x)
         if self.near_field_cutoff == 0:
-            return u
-        i, j, dx = neighbor_pairs(x, self.box_length, self.near_field_cutoff)
-        du = near_field_correction(dx, self.mechanism)
-        for axis in range(3):
-            u[:, axis] += np.bincount(i, du[:, axis], minlength=len(x))
-            u[:, axis] -= np.bincount(j, du[:, axis], minlength=len(x))
-        return u
+            return np.zeros_like(x)
+        return self._near(x)
 
     def evaluate(self, x: np.ndarray) -> np.ndarray:
         """Velocities (N, 3) in units U0 for positions x (N, 3) in [0, L)."""
