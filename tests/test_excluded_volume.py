@@ -3,7 +3,15 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from dipsim.excluded_volume import SKIN, ExcludedVolume, min_separation, resolve_overlaps
+from dipsim.errors import InputError
+from dipsim.excluded_volume import (
+    PLAIN_SWEEPS,
+    RELAXATION,
+    SKIN,
+    ExcludedVolume,
+    min_separation,
+    resolve_overlaps,
+)
 from standins import brute_pairs
 
 DC = 2.005
@@ -15,19 +23,21 @@ def brute_min(x, L):
     return np.sqrt(np.min(np.einsum("kd,kd->k", dx, dx)))
 
 
-def gauss_seidel_sweeps(x, L, dc, sweeps):
+def gauss_seidel_sweeps(x, L, dc, sweeps, omega=RELAXATION):
     """Reference: `sweeps` Melrose–Ball Gauss–Seidel sweeps over all pairs in (i, j) order,
-    each pair closer than dc pushed (dc - R)/2 apart from the current positions."""
+    each pair closer than dc pushed (dc - R)/2 apart from the current positions, omega times
+    that after the first PLAIN_SWEEPS sweeps."""
     x = np.array(x, dtype=np.float64)
-    for _ in range(sweeps):
+    for sweep in range(1, sweeps + 1):
+        w = omega if sweep > PLAIN_SWEEPS else 1.0
         for i in range(len(x)):
             for j in range(i + 1, len(x)):
                 d = x[i] - x[j]
                 d -= L * np.rint(d / L)
                 r = np.sqrt(d @ d)
                 if r < dc:
-                    x[i] += 0.5 * (dc - r) / r * d
-                    x[j] -= 0.5 * (dc - r) / r * d
+                    x[i] += w * 0.5 * (dc - r) / r * d
+                    x[j] -= w * 0.5 * (dc - r) / r * d
     return x
 
 
@@ -94,16 +104,28 @@ def test_large_overlaps_rebuild_the_pair_list():
     assert {(0, 1), (1, 2)} <= set(zip(ev.contacts.i.tolist(), ev.contacts.j.tolist(), strict=True))
 
 
-@pytest.mark.parametrize("sweeps", [1, 2, 5])
-def test_sweeps_push_pairs_one_after_the_other_in_index_order(rng, sweeps):
+@pytest.mark.parametrize(
+    ("sweeps", "omega"), [(1, RELAXATION), (2, RELAXATION), (9, RELAXATION), (9, 1.0)]
+)
+def test_sweeps_push_pairs_one_after_the_other_in_index_order(rng, sweeps, omega):
     # dense and overlapping: pushes interact, so the order and the use of current positions
     # matter; R down to ~0.5 also moves spheres past skin/2 (rebuilds in mid-sweep)
     n, L = 40, 7.5
     x = rng.uniform(0, L, (n, 3))
-    ev = resolve_overlaps(x, L, DC, TOL, max_iterations=sweeps)
+    ev = resolve_overlaps(x, L, DC, TOL, max_iterations=sweeps, relaxation=omega)
     assert not ev.converged and ev.iterations == sweeps
     # rtol: the same operations in the same order, up to the minimum-image arithmetic
-    np.testing.assert_allclose(ev.positions, gauss_seidel_sweeps(x, L, DC, sweeps), rtol=1e-13)
+    want = gauss_seidel_sweeps(x, L, DC, sweeps, omega)
+    np.testing.assert_allclose(ev.positions, want, rtol=1e-13)
+    if sweeps > PLAIN_SWEEPS:  # the over-relaxation is seen
+        plain = gauss_seidel_sweeps(x, L, DC, sweeps, 1.0)
+        assert (np.abs(ev.positions - plain).max() > 1e-3) == (omega > 1)
+
+
+@pytest.mark.parametrize(("omega", "plain"), [(0.9, 6), (2.0, 6), (1.5, 0)])
+def test_bad_relaxation_is_rejected(omega, plain):
+    with pytest.raises(InputError, match="relaxation|plain_sweeps"):
+        ExcludedVolume(20.0, DC, TOL, 100, omega, plain)
 
 
 def test_contacts_pushed_into_overlap_carry_their_R_when_pushed():
@@ -128,17 +150,17 @@ def test_interrupted_sweeps_give_the_result_of_an_uninterrupted_one(rng, monkeyp
     monkeypatch.setattr(
         ExcludedVolume, "_build", lambda self, y: builds.append(1) or original(self, y)
     )
-    stale = ExcludedVolume(L, DC, TOL, 3)
+    stale = ExcludedVolume(L, DC, TOL, 8)
     stale._build(x + rng.uniform(-0.06, 0.06, (n, 3)))  # every sphere within skin/2 of x
     builds.clear()
     a = stale(x)
     rebuilds_a = len(builds)
     builds.clear()
-    b = resolve_overlaps(x, L, DC, TOL, max_iterations=3)
+    b = resolve_overlaps(x, L, DC, TOL, max_iterations=8)
     assert len(builds) > 1 and rebuilds_a > 1 and len(builds) != rebuilds_a
     np.testing.assert_array_equal(a.positions, b.positions)
     np.testing.assert_array_equal(a.contacts.R, b.contacts.R)
-    np.testing.assert_allclose(a.positions, gauss_seidel_sweeps(x, L, DC, 3), rtol=1e-13)
+    np.testing.assert_allclose(a.positions, gauss_seidel_sweeps(x, L, DC, 8), rtol=1e-13)
 
 
 def test_iteration_limit_is_reported(rng):

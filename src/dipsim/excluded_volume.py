@@ -5,11 +5,20 @@ U = k (d_c - R)^2 / 2 with k = 3 pi eta a / dt. Its force k (d_c - R) over the S
 6 pi eta a, times dt, moves each sphere (d_c - R)/2 apart along the line of centres, which puts
 an isolated pair exactly at contact. The pairs are corrected one after the other in a fixed
 order, (i, j) ascending, each from the current positions (a nonlinear Gauss–Seidel sweep, the
-projection order of constraint solvers; it needs about half the sweeps of the simultaneous,
-Jacobi form at phi = 0.3-0.59), and the sweep is repeated until the closest pair is within the
-tolerance of contact, R >= d_c - tol, or the iteration limit is reached (reported, never
-silent). The configuration is measured (every pair) before the first sweep and after a sweep
-that met no pair closer than d_c - tol, so a converged call ends with one confirming sweep.
+projection order of constraint solvers; about half the sweeps of the simultaneous, Jacobi
+form), and the sweep is repeated until the closest pair is within the tolerance of contact,
+R >= d_c - tol, or the iteration limit is reached (reported, never silent). The configuration
+is measured (every pair) before the first sweep and after a sweep that met no pair closer than
+d_c - tol, so a converged call ends with one confirming sweep.
+
+Sweeps after the first ``plain_sweeps`` push by ``relaxation`` (d_c - R)/2 (successive
+over-relaxation, omega = 1.6 by default): in a clustered suspension (phi = 0.5-0.59 after a few
+hundred steps) the contact network is nearly rigid and plain sweeps shrink the overlaps by only
+~8 % each (~110 sweeps at phi = 0.59, N = 1000), over-relaxed ones ~4x faster. The first sweeps
+are plain, so isolated pairs and small clusters still end exactly at contact; the overshoot of
+the later ones, omega - 1 times overlaps already reduced six times, leaves contact gaps of the
+order of those plain sweeps leave in clusters (docs/notes/engine-perf.md). ``relaxation`` = 1
+gives the plain Melrose–Ball iteration throughout.
 
 Candidate pairs come from a Verlet list (pairs within d_c + skin, from the cell list), kept by
 :class:`ExcludedVolume` across calls until some sphere has moved skin/2 since it was built, so
@@ -27,9 +36,12 @@ import numpy as np
 from numba import njit
 
 from dipsim.cell_list import neighbor_pairs
+from dipsim.errors import InputError
 from dipsim.trajectory import Contacts
 
 SKIN = 0.25  # units a: width of the Verlet shell around d_c
+RELAXATION = 1.6  # push factor of the sweeps after the first PLAIN_SWEEPS
+PLAIN_SWEEPS = 6
 SWEEP_SKIN = 0.04  # units a: shell of the per-call sweep list (EV moves are ~0.01 at dt = 0.01)
 
 
@@ -89,12 +101,13 @@ def _theta(dz, r):
 
 @njit(cache=True)
 def _gauss_seidel(
-    x, L, ci, cj, dc, tol, max_iter, state, sweep_min, max_move, moved, first_r, theta
+    x, L, ci, cj, dc, tol, max_iter, omega, plain, state, sweep_min, max_move, moved, first_r, theta
 ):
     """Gauss–Seidel sweeps of the Melrose–Ball push over the candidate pairs in list order.
 
     Each pair closer than d_c, taken in turn, moves its spheres (d_c - R)/2 apart along the
-    line of centres (so later pairs see the pushes of earlier ones). The configuration is
+    line of centres (so later pairs see the pushes of earlier ones), omega (d_c - R)/2 after
+    the first ``plain`` sweeps. The configuration is
     measured (every pair's R) before the first sweep, after a sweep in which no pair was
     closer than d_c - tol when it was reached, and at the iteration limit; it has converged
     when the measured R_min >= d_c - tol.
@@ -141,7 +154,7 @@ def _gauss_seidel(
                 first_r[k] = r
                 theta[k] = _theta(d2, r)
             if r > 0:
-                s = 0.5 * (dc - r) / r
+                s = (omega if it > plain else 1.0) * 0.5 * (dc - r) / r
                 d0, d1, d2 = s * d0, s * d1, s * d2
             else:  # coincident centres: any direction will do, take the field axis
                 d0, d1, d2 = 0.0, 0.0, 0.5 * dc
@@ -185,11 +198,19 @@ class ExcludedVolume:
         contact_distance: float = 2.005,
         tolerance: float = 1e-6,
         max_iterations: int = 1000,
+        relaxation: float = RELAXATION,
+        plain_sweeps: int = PLAIN_SWEEPS,
     ):
+        if not 1.0 <= relaxation < 2.0:
+            raise InputError(f"relaxation: must lie in [1, 2), got {relaxation}")
+        if plain_sweeps < 1:
+            raise InputError(f"plain_sweeps: must be at least 1, got {plain_sweeps}")
         self.L = float(box_length)
         self.dc = float(contact_distance)
         self.tol = float(tolerance)
         self.max_iterations = int(max_iterations)
+        self.relaxation = float(relaxation)
+        self.plain_sweeps = int(plain_sweeps)
         self.r_cut = min(self.dc + SKIN, 0.5 * self.L)
         # pairs closer than d_c + w now are swept; the Verlet list holds all of them while no
         # sphere has moved (skin - w)/2 since it was built, and those closer than d_c during
@@ -239,6 +260,8 @@ class ExcludedVolume:
                 self.dc,
                 self.tol,
                 self.max_iterations,
+                self.relaxation,
+                self.plain_sweeps,
                 state,
                 sweep_min,
                 0.5 * self._w,
@@ -272,9 +295,11 @@ def resolve_overlaps(
     tolerance: float = 1e-6,
     max_iterations: int = 1000,
     step: int = 0,
+    relaxation: float = RELAXATION,
 ) -> ExcludedVolumeResult:
-    """One correction with a fresh plan: ``ExcludedVolume(L, d_c, tol, max_iter)(x, step)``."""
-    return ExcludedVolume(L, contact_distance, tolerance, max_iterations)(x, step)
+    """One correction with a fresh plan (the default number of plain sweeps)."""
+    plan = ExcludedVolume(L, contact_distance, tolerance, max_iterations, relaxation)
+    return plan(x, step)
 
 
 @njit(cache=True)
