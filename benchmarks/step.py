@@ -16,8 +16,8 @@ far field and near-field corrections timed apart. Initial states are the LS pack
 ``dipsim.packing``; ``--settle S`` first runs S untimed steps (the excluded volume needs more
 sweeps once the suspension has clustered: ~2x at phi = 0.59 after 300 steps). Output is one
 GSD frame (min separation + frame write) every ``EVERY`` steps, the first at the first measured
-step, shown per step; a checkpoint's cost is shown per call. Times are means over the measured
-steps in ms, after two warm-up steps (numba compilation, cache loads, FFTW plans).
+step, shown per step (frame cost / EVERY); a checkpoint's cost is shown per call. Times are
+means over the measured steps in ms, after two warm-up steps (numba compilation, cache loads).
 """
 
 from __future__ import annotations
@@ -79,7 +79,8 @@ def run_case(n, phi, steps, model_kind, settle, workdir) -> dict:
     far, near = make_model(model_kind, n, L)
     state = SimulationState(0, 0.0, x)
     plan = ExcludedVolume(L, DC, TOL, 1000)
-    t = {k: [] for k in PARTS}
+    t = {k: [] for k in PARTS if k != "output"}
+    frames = []
     iters = []
     with TrajectoryWriter(Path(workdir) / "traj.gsd", L, {}) as writer:
         for step in range(settle + WARMUP + steps):
@@ -97,10 +98,10 @@ def run_case(n, phi, steps, model_kind, settle, workdir) -> dict:
             if measured and (step - settle - WARMUP) % EVERY == 0:
                 r_min = min_separation(state.positions, L, DC + SKIN)
                 writer.append(FrameData(step, state.time, state.positions, u, r_min))
-            t5 = time.perf_counter()
+                frames.append(time.perf_counter() - t4)
             state = SimulationState(step + 1, (step + 1) * DT, ev.positions, u)
             if measured:
-                for key, dt in zip(PARTS, np.diff([t0, t1, t2, t3, t4, t5]), strict=True):
+                for key, dt in zip(t, np.diff([t0, t1, t2, t3, t4]), strict=True):
                     t[key].append(dt)
                 iters.append(ev.iterations)
         t0 = time.perf_counter()
@@ -108,6 +109,7 @@ def run_case(n, phi, steps, model_kind, settle, workdir) -> dict:
         t_ck = time.perf_counter() - t0
     row = {"n": n, "phi": phi, "steps": steps, "settle": settle, "pack_s": t_pack}
     row.update({k: 1e3 * float(np.mean(v)) for k, v in t.items()})
+    row["output"] = 1e3 * float(np.mean(frames)) / EVERY
     row["total"] = sum(row[k] for k in PARTS)
     row.update(ckpt=1e3 * t_ck, it=float(np.median(iters)), itmax=int(np.max(iters)))
     row["rss_packed_mib"] = rss_packed / 1024  # ru_maxrss is in KiB on Linux
