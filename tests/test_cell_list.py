@@ -6,7 +6,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from dipsim import cell_list
-from dipsim.cell_list import cell_pairs, cells_per_side, neighbor_pairs
+from dipsim.cell_list import VerletList, cell_pairs, cells_per_side, neighbor_pairs
 from dipsim.errors import InputError
 
 
@@ -136,3 +136,24 @@ def test_cells_per_side():
 def test_bad_input(args, match):
     with pytest.raises(InputError, match=match):
         neighbor_pairs(*args)
+
+
+def test_verlet_list_is_sorted_kept_for_small_moves_and_rebuilt_for_large(rng):
+    n, L, r_list, max_move = 300, 12.0, 3.0, 0.2
+    x = rng.uniform(0, L, (n, 3))
+    verlet = VerletList(L, r_list)
+    i, j = verlet.pairs(x, max_move)
+    want = sorted(brute_force(x, L, r_list))
+    assert list(zip(i.tolist(), j.tolist(), strict=True)) == want
+    # moved less than max_move (and wrapped across the boundary): the same list, which holds
+    # every pair now closer than r_list - 2 max_move
+    y = np.mod(x + rng.uniform(-0.11, 0.11, (n, 3)), L)
+    i2, j2 = verlet.pairs(y, max_move)
+    assert verlet.builds == 1 and i2 is i
+    held = set(zip(i.tolist(), j.tolist(), strict=True))
+    assert set(brute_force(y, L, r_list - 2 * max_move)) <= held
+    # one sphere beyond max_move: rebuilt, for the new positions
+    y[7] += 0.25
+    i3, j3 = verlet.pairs(y, max_move)
+    assert verlet.builds == 2
+    assert list(zip(i3.tolist(), j3.tolist(), strict=True)) == sorted(brute_force(y, L, r_list))

@@ -140,24 +140,18 @@ def test_contacts_pushed_into_overlap_carry_their_R_when_pushed():
     assert 13.95 - 11.9 > DC and np.all(ev.contacts.R < DC)
 
 
-def test_interrupted_sweeps_give_the_result_of_an_uninterrupted_one(rng, monkeypatch):
-    # a list built on nearby positions (still valid for x) is rebuilt at other points of the
-    # sweeps than a fresh one; the results must be bitwise equal and match the reference
+def test_interrupted_sweeps_give_the_result_of_an_uninterrupted_one(rng):
+    # a Verlet list built on nearby positions (still valid for x) is rebuilt at other points
+    # of the sweeps than a fresh one; the results must be bitwise equal and match the reference
     n, L = 60, 9.0
     x = rng.uniform(0, L, (n, 3))
-    builds = []
-    original = ExcludedVolume._build
-    monkeypatch.setattr(
-        ExcludedVolume, "_build", lambda self, y: builds.append(1) or original(self, y)
-    )
     stale = ExcludedVolume(L, DC, TOL, 8)
-    stale._build(x + rng.uniform(-0.06, 0.06, (n, 3)))  # every sphere within skin/2 of x
-    builds.clear()
+    stale.verlet.pairs(x + rng.uniform(-0.06, 0.06, (n, 3)), 0.0)  # all within 0.105 of x
     a = stale(x)
-    rebuilds_a = len(builds)
-    builds.clear()
-    b = resolve_overlaps(x, L, DC, TOL, max_iterations=8)
-    assert len(builds) > 1 and rebuilds_a > 1 and len(builds) != rebuilds_a
+    fresh = ExcludedVolume(L, DC, TOL, 8)
+    b = fresh(x)
+    assert stale.verlet.builds > 2 and fresh.verlet.builds > 1
+    assert stale.verlet.builds - 1 != fresh.verlet.builds
     np.testing.assert_array_equal(a.positions, b.positions)
     np.testing.assert_array_equal(a.contacts.R, b.contacts.R)
     np.testing.assert_allclose(a.positions, gauss_seidel_sweeps(x, L, DC, 8), rtol=1e-13)

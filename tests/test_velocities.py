@@ -149,9 +149,6 @@ def test_near_field_plan_does_not_depend_on_its_pair_list(rng):
     x, L = _suspension(rng, 120, 0.3)
     plan = NearField(L, "dip", 4.0)
     plan(x)
-    rebuilt = []
-    build = plan._build
-    plan._build = lambda y: rebuilt.append(1) or build(y)
     for shift in (0.002, 0.002, 0.3, 0.002):  # 0.3 > skin/2: a rebuild
         # jiggle below the closest gap (no pair closer than 2, as the table needs), then
         # translate all by `shift` (wrapped into the box)
@@ -160,4 +157,4 @@ def test_near_field_plan_does_not_depend_on_its_pair_list(rng):
         np.testing.assert_array_equal(u, NearField(L, "dip", 4.0)(x))
         want = _brute_near_field(x, L, "dip", 4.0)
         np.testing.assert_allclose(u, want, rtol=0, atol=1e-13 * np.abs(want).max())
-    assert len(rebuilt) == 1
+    assert plan.verlet.builds == 2

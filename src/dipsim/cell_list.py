@@ -203,3 +203,43 @@ def neighbor_pairs(x, L, r_cut: float, return_distances: bool = False):
         cap += grow
     out = (bufs[0][:count], bufs[1][:count], bufs[2][:count])
     return (*out, bufs[3][:count]) if return_distances else out
+
+
+@njit(cache=True)
+def _max_move2(x, ref, L):
+    """Largest squared minimum-image displacement x - ref."""
+    inv_l = 1.0 / L
+    worst = 0.0
+    for p in range(x.shape[0]):
+        m2 = 0.0
+        for d in range(3):
+            v = x[p, d] - ref[p, d]
+            v -= L * np.rint(v * inv_l)
+            m2 += v * v
+        worst = max(worst, m2)
+    return worst
+
+
+class VerletList:
+    """Verlet list: the pairs i < j closer than ``r_list``, sorted by (i, j), built by
+    :func:`neighbor_pairs` and kept while no sphere has moved more than the caller's
+    ``max_move`` since (then it holds every pair closer than r_list - 2 max_move).
+    ``builds`` counts the builds."""
+
+    def __init__(self, box_length: float, r_list: float):
+        self.L = check_box(box_length)
+        self.r_list = float(r_list)
+        self.builds = 0
+        self._ref = None
+
+    def pairs(self, x: np.ndarray, max_move: float):
+        """(i, j) int64 arrays, the list for positions x (rebuilt first if needed)."""
+        stale = self._ref is None or self._ref.shape != x.shape
+        if stale or _max_move2(x, self._ref, self.L) > max_move * max_move:
+            i, j, _ = neighbor_pairs(x, self.L, self.r_list)
+            order = np.argsort(i * len(x) + j)  # the keys are distinct
+            self._i = np.ascontiguousarray(i[order])
+            self._j = np.ascontiguousarray(j[order])
+            self._ref = np.array(x, dtype=np.float64)
+            self.builds += 1
+        return self._i, self._j

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from dipsim.cell_list import neighbor_pairs
+from dipsim.cell_list import VerletList, neighbor_pairs
 from dipsim.errors import InputError
 from dipsim.trajectory import Contacts
 
@@ -216,24 +216,13 @@ class ExcludedVolume:
         # sphere has moved (skin - w)/2 since it was built, and those closer than d_c during
         # the sweeps while none has moved w/2 since the sweep list was taken
         self._w = min(SWEEP_SKIN, 0.5 * (self.r_cut - self.dc))
-        self._half_skin = 0.5 * (self.r_cut - self.dc - self._w)
-        self._ref = None
-
-    def _build(self, x):
-        ci, cj, _ = neighbor_pairs(x, self.L, self.r_cut)
-        order = np.argsort(ci * len(x) + cj, kind="stable")
-        self._ci = np.ascontiguousarray(ci[order])
-        self._cj = np.ascontiguousarray(cj[order])
-        self._ref = x.copy()
+        self.verlet = VerletList(self.L, self.r_cut)
 
     def _sweep_list(self, x):
         """The pairs closer than d_c + w now, from the Verlet list (rebuilt first if a sphere
         has moved (skin - w)/2 since it was built)."""
-        moved = x - self._ref
-        moved -= self.L * np.rint(moved / self.L)
-        if np.max(np.einsum("pd,pd->p", moved, moved), initial=0.0) > self._half_skin**2:
-            self._build(x)
-        return _closer_than(x, self.L, self._ci, self._cj, self.dc + self._w)
+        ci, cj = self.verlet.pairs(x, 0.5 * (self.r_cut - self.dc - self._w))
+        return _closer_than(x, self.L, ci, cj, self.dc + self._w)
 
     def __call__(self, x, step: int = 0) -> ExcludedVolumeResult:
         """Push overlapping spheres apart until min R >= d_c - tol (Melrose & Ball 1993).
@@ -243,8 +232,6 @@ class ExcludedVolume:
         [0, pi/2].
         """
         x = np.array(x, dtype=np.float64, order="C")
-        if self._ref is None or self._ref.shape != x.shape:
-            self._build(x)
         found = []  # per sweep list: (i, j, R before correction, theta) of the pairs it pushed
         state = np.array([0, -1], np.int64)  # sweeps done, where to resume an interrupted sweep
         sweep_min = np.array([np.inf])
@@ -275,10 +262,12 @@ class ExcludedVolume:
                 break
         iterations = int(state[0])
         i, j, R, th = (np.concatenate(a) for a in zip(*found, strict=True))
-        # one record per pair (its first push), ordered by (i, j)
-        _, first = np.unique(i * len(x) + j, return_index=True)
+        # one record per pair (its first push), ordered by (i, j): as each list is already
+        first = slice(None)
+        if len(found) > 1:
+            first = np.unique(i * len(x) + j, return_index=True)[1]
         contacts = Contacts(
-            step=np.full(len(first), step, np.int64),
+            step=np.full(len(i[first]), step, np.int64),
             i=i[first].astype(np.uint32),
             j=j[first].astype(np.uint32),
             R=R[first],

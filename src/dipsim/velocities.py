@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from dipsim.cell_list import neighbor_pairs
+from dipsim.cell_list import VerletList
 from dipsim.errors import InputError
 from dipsim.far_field import FarFieldPlan
 from dipsim.mechanisms import check_mechanism, far_field_pair_functions
@@ -125,31 +125,16 @@ class NearField:
         self.L = float(box_length)
         self.mechanism = check_mechanism(mechanism)
         self.cutoff = float(cutoff)
-        self.r_list = min(self.cutoff + NEAR_FIELD_SKIN, 0.5 * self.L)
+        self.verlet = VerletList(self.L, min(self.cutoff + NEAR_FIELD_SKIN, 0.5 * self.L))
         self._far = far_field_coefficients(self.mechanism)
-        self._ref = None
-
-    def _build(self, x):
-        ci, cj, _ = neighbor_pairs(x, self.L, self.r_list)
-        order = np.argsort(ci * len(x) + cj)  # keys are distinct
-        self._ci = np.ascontiguousarray(ci[order])
-        self._cj = np.ascontiguousarray(cj[order])
-        self._ref = x.copy()
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         x = np.ascontiguousarray(x, dtype=np.float64)
-        if self._ref is None or self._ref.shape != x.shape:
-            self._build(x)
-        else:
-            moved = x - self._ref
-            moved -= self.L * np.rint(moved / self.L)
-            half_skin = 0.5 * (self.r_list - self.cutoff)
-            if np.max(np.einsum("pd,pd->p", moved, moved), initial=0.0) > half_skin**2:
-                self._build(x)
-        sel, dx, r = _closer_than(x, self.L, self._ci, self._cj, self.cutoff)
+        ci, cj = self.verlet.pairs(x, 0.5 * (self.verlet.r_list - self.cutoff))
+        sel, dx, r = _closer_than(x, self.L, ci, cj, self.cutoff)
         exact = np.array(pair_functions(r, mechanism=self.mechanism))
         u = np.zeros_like(x)
-        _scatter(self._ci, self._cj, sel, dx, r, exact, self._far, u)
+        _scatter(ci, cj, sel, dx, r, exact, self._far, u)
         return u
 
 
