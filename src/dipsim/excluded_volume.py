@@ -20,12 +20,14 @@ the later ones, omega - 1 times overlaps already reduced six times, leaves conta
 order of those plain sweeps leave in clusters (docs/notes/engine-perf.md). ``relaxation`` = 1
 gives the plain Melrose–Ball iteration throughout.
 
-Candidate pairs come from a Verlet list (pairs within d_c + skin, from the cell list), kept by
-:class:`ExcludedVolume` across calls until some sphere has moved skin/2 since it was built, so
-no overlap can be missed; a push that takes a sphere that far interrupts the sweep, the list
-is rebuilt and the sweep goes on after that pair. Pairs that never come closer than d_c are
-no-ops, so the pushes, their order and the result do not depend on what the list holds or
-when it was rebuilt (a resumed run is bitwise equal to an uninterrupted one).
+Candidate pairs come from a Verlet list (pairs within d_c + skin,
+:class:`dipsim.cell_list.VerletList`) kept across calls until a sphere has moved (skin - w)/2;
+each call sweeps the pairs then closer than d_c + w (w = SWEEP_SKIN), so no overlap can be
+missed while no sphere has moved w/2: a push that takes one that far interrupts the sweep, the
+sweep list is taken again (the Verlet list rebuilt if needed) and the sweep goes on after that
+pair. Pairs that never come closer than d_c are no-ops, so the pushes, their order and the
+result do not depend on what the lists hold or when they were built (a resumed run is bitwise
+equal to an uninterrupted one).
 """
 
 from __future__ import annotations
