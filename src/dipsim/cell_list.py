@@ -7,7 +7,8 @@ Liquids, 2nd ed., section 5.3). With fewer than 3 cells per side the neighbours 
 the box becomes a single cell and every pair is tested (the all-pairs fallback). Separations are
 minimum-image: with r_cut <= L/2 a pair closer than r_cut has exactly one such image.
 
-`cell_sort` and `cell_pairs` are shared with the fused real-space Ewald loop of `far_field`.
+`cell_sort` and `cell_pairs` are shared with the fused real-space Ewald loop of `far_field`;
+`VerletList` keeps a sorted pair list across time steps (excluded volume, near field).
 """
 
 from __future__ import annotations
