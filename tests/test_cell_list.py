@@ -5,7 +5,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from dipsim.cell_list import cell_pairs, cells_per_side, neighbor_pairs
+from dipsim import cell_list
+from dipsim.cell_list import VerletList, cell_pairs, cells_per_side, neighbor_pairs
 from dipsim.errors import InputError
 
 
@@ -65,6 +66,30 @@ def test_positions_on_the_box_edges():
     assert_same_pairs(x, L, 3.0)
 
 
+def test_dense_near_contact_search_goes_on_where_its_buffers_filled_up(rng, monkeypatch):
+    # a jittered simple cubic lattice at spacing 2.01: 3 pairs per sphere within 2.1, more
+    # than the mean-density estimate the buffers start from holds, so they grow mid-pass
+    side, a, r_cut = 10, 2.01, 2.1
+    L = side * a
+    grid = np.stack(np.meshgrid(*[np.arange(side)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    x = a * grid + rng.uniform(-0.004, 0.004, grid.shape)
+    calls = []
+    kernel = cell_list._pairs
+    monkeypatch.setattr(
+        cell_list, "_pairs", lambda *args: calls.append(int(args[-2])) or kernel(*args)
+    )
+    n = len(x)
+    estimate = 0.5 * n * (n - 1) * 4 / 3 * np.pi * r_cut**3 / L**3
+    count = assert_same_pairs(x, L, r_cut)
+    assert count == 3 * n and count > 1.2 * estimate + 64
+    # the buffers filled up once and the search went on with the pairs found so far
+    assert len(calls) == 2 and calls[0] == 0 and 0 < calls[1] < count
+    i, j, dx = neighbor_pairs(x, L, r_cut)  # without distances: same pairs
+    i_r, j_r, dx_r, _ = neighbor_pairs(x, L, r_cut, return_distances=True)
+    np.testing.assert_array_equal(np.stack([i, j]), np.stack([i_r, j_r]))
+    np.testing.assert_array_equal(dx, dx_r)
+
+
 @given(
     n=st.integers(1, 60),
     L=st.floats(3.0, 15.0),
@@ -111,3 +136,24 @@ def test_cells_per_side():
 def test_bad_input(args, match):
     with pytest.raises(InputError, match=match):
         neighbor_pairs(*args)
+
+
+def test_verlet_list_is_sorted_kept_for_small_moves_and_rebuilt_for_large(rng):
+    n, L, r_list, max_move = 300, 12.0, 3.0, 0.2
+    x = rng.uniform(0, L, (n, 3))
+    verlet = VerletList(L, r_list)
+    i, j = verlet.pairs(x, max_move)
+    want = sorted(brute_force(x, L, r_list))
+    assert list(zip(i.tolist(), j.tolist(), strict=True)) == want
+    # moved less than max_move (and wrapped across the boundary): the same list, which holds
+    # every pair now closer than r_list - 2 max_move
+    y = np.mod(x + rng.uniform(-0.11, 0.11, (n, 3)), L)
+    i2, j2 = verlet.pairs(y, max_move)
+    assert verlet.builds == 1 and i2 is i
+    held = set(zip(i.tolist(), j.tolist(), strict=True))
+    assert set(brute_force(y, L, r_list - 2 * max_move)) <= held
+    # one sphere beyond max_move: rebuilt, for the new positions
+    y[7] += 0.25
+    i3, j3 = verlet.pairs(y, max_move)
+    assert verlet.builds == 2
+    assert list(zip(i3.tolist(), j3.tolist(), strict=True)) == sorted(brute_force(y, L, r_list))

@@ -3,7 +3,15 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from dipsim.excluded_volume import SKIN, ExcludedVolume, min_separation, resolve_overlaps
+from dipsim.errors import InputError
+from dipsim.excluded_volume import (
+    PLAIN_SWEEPS,
+    RELAXATION,
+    SKIN,
+    ExcludedVolume,
+    min_separation,
+    resolve_overlaps,
+)
 from standins import brute_pairs
 
 DC = 2.005
@@ -15,6 +23,24 @@ def brute_min(x, L):
     return np.sqrt(np.min(np.einsum("kd,kd->k", dx, dx)))
 
 
+def gauss_seidel_sweeps(x, L, dc, sweeps, omega=RELAXATION):
+    """Reference: `sweeps` Melrose–Ball Gauss–Seidel sweeps over all pairs in (i, j) order,
+    each pair closer than dc pushed (dc - R)/2 apart from the current positions, omega times
+    that after the first PLAIN_SWEEPS sweeps."""
+    x = np.array(x, dtype=np.float64)
+    for sweep in range(1, sweeps + 1):
+        w = omega if sweep > PLAIN_SWEEPS else 1.0
+        for i in range(len(x)):
+            for j in range(i + 1, len(x)):
+                d = x[i] - x[j]
+                d -= L * np.rint(d / L)
+                r = np.sqrt(d @ d)
+                if r < dc:
+                    x[i] += w * 0.5 * (dc - r) / r * d
+                    x[j] -= w * 0.5 * (dc - r) / r * d
+    return x
+
+
 @pytest.mark.parametrize("theta", [0.0, 0.3, np.pi / 4, 1.2, np.pi / 2, 2.0, np.pi])
 def test_constructed_pair_is_pushed_to_contact_with_the_right_angle(theta):
     L, R = 20.0, 1.9
@@ -22,7 +48,7 @@ def test_constructed_pair_is_pushed_to_contact_with_the_right_angle(theta):
     centre = np.array([10.0, 10.0, 10.0])
     x = np.array([centre + 0.5 * R * d, centre - 0.5 * R * d])
     ev = resolve_overlaps(x, L, DC, TOL)
-    assert ev.converged and ev.iterations == 1
+    assert ev.converged and ev.iterations == 2  # the push, then the sweep that confirms it
     # each sphere moved (d_c - R)/2 along the line of centres, so the centre stays put
     # (atol: a few ulps of coordinates ~10)
     np.testing.assert_allclose(ev.positions[0] - x[0], 0.5 * (DC - R) * d, atol=1e-14)
@@ -76,6 +102,59 @@ def test_large_overlaps_rebuild_the_pair_list():
     assert ev.converged
     assert brute_min(ev.positions, L) >= DC - TOL
     assert {(0, 1), (1, 2)} <= set(zip(ev.contacts.i.tolist(), ev.contacts.j.tolist(), strict=True))
+
+
+@pytest.mark.parametrize(
+    ("sweeps", "omega"), [(1, RELAXATION), (2, RELAXATION), (9, RELAXATION), (9, 1.0)]
+)
+def test_sweeps_push_pairs_one_after_the_other_in_index_order(rng, sweeps, omega):
+    # dense and overlapping: pushes interact, so the order and the use of current positions
+    # matter; R down to ~0.5 also moves spheres past skin/2 (rebuilds in mid-sweep)
+    n, L = 40, 7.5
+    x = rng.uniform(0, L, (n, 3))
+    ev = resolve_overlaps(x, L, DC, TOL, max_iterations=sweeps, relaxation=omega)
+    assert not ev.converged and ev.iterations == sweeps
+    # rtol: the same operations in the same order, up to the minimum-image arithmetic
+    want = gauss_seidel_sweeps(x, L, DC, sweeps, omega)
+    np.testing.assert_allclose(ev.positions, want, rtol=1e-13)
+    if sweeps > PLAIN_SWEEPS:  # the over-relaxation is seen
+        plain = gauss_seidel_sweeps(x, L, DC, sweeps, 1.0)
+        assert (np.abs(ev.positions - plain).max() > 1e-3) == (omega > 1)
+
+
+@pytest.mark.parametrize(("omega", "plain"), [(0.9, 6), (2.0, 6), (1.5, 0)])
+def test_bad_relaxation_is_rejected(omega, plain):
+    with pytest.raises(InputError, match="relaxation|plain_sweeps"):
+        ExcludedVolume(20.0, DC, TOL, 100, omega, plain)
+
+
+def test_contacts_pushed_into_overlap_carry_their_R_when_pushed():
+    # 0-1 overlap; pushing 1 drives it into 2, which was clear of it after the move
+    L = 30.0
+    x = np.array([[10.0, 10.0, 10.0], [10.0, 10.0, 11.9], [10.0, 10.0, 13.95]])
+    ev = resolve_overlaps(x, L, DC, TOL)
+    assert ev.converged and brute_min(ev.positions, L) >= DC - TOL
+    assert (ev.contacts.i.tolist(), ev.contacts.j.tolist()) == ([0, 1], [1, 2])
+    pushed_1 = 11.9 + 0.5 * (DC - 1.9)
+    np.testing.assert_allclose(ev.contacts.R, [1.9, 13.95 - pushed_1], atol=1e-12)
+    assert 13.95 - 11.9 > DC and np.all(ev.contacts.R < DC)
+
+
+def test_interrupted_sweeps_give_the_result_of_an_uninterrupted_one(rng):
+    # a Verlet list built on nearby positions (still valid for x) is rebuilt at other points
+    # of the sweeps than a fresh one; the results must be bitwise equal and match the reference
+    n, L = 60, 9.0
+    x = rng.uniform(0, L, (n, 3))
+    stale = ExcludedVolume(L, DC, TOL, 8)
+    stale.verlet.pairs(x + rng.uniform(-0.06, 0.06, (n, 3)), 0.0)  # all within 0.105 of x
+    a = stale(x)
+    fresh = ExcludedVolume(L, DC, TOL, 8)
+    b = fresh(x)
+    assert stale.verlet.builds > 2 and fresh.verlet.builds > 1
+    assert stale.verlet.builds - 1 != fresh.verlet.builds
+    np.testing.assert_array_equal(a.positions, b.positions)
+    np.testing.assert_array_equal(a.contacts.R, b.contacts.R)
+    np.testing.assert_allclose(a.positions, gauss_seidel_sweeps(x, L, DC, 8), rtol=1e-13)
 
 
 def test_iteration_limit_is_reported(rng):
