@@ -1,10 +1,13 @@
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 import dipsim
 from dipsim.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _run(*args):
@@ -19,7 +22,15 @@ def test_version_names_package_version():
     assert out.stdout.startswith(f"dipsim {dipsim.__version__}")
 
 
-@pytest.mark.parametrize("argv", [["no-such-command"], ["--no-such-option"], ["info", "--bogus"]])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["no-such-command"],
+        ["--no-such-option"],
+        ["info", "--bogus"],
+        ["run", "x.toml", "--threads", "0"],
+    ],
+)
 def test_bad_usage_is_one_line_exit_2(argv):
     out = _run(*argv)
     assert out.returncode == 2
@@ -36,3 +47,12 @@ def test_info_lists_dependencies(capsys):
     assert main(["info"]) == 0
     out = capsys.readouterr().out
     assert "numba" in out and "finufft" in out
+
+
+def test_bad_thread_count_is_refused_before_anything_runs(tmp_path):
+    out = _run(
+        "run", str(ROOT / "examples" / "demo.toml"), "--out", str(tmp_path / "r"), "--threads", "0"
+    )
+    assert out.returncode == 2
+    assert "--threads" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "r").exists()

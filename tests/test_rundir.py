@@ -1,3 +1,4 @@
+import functools
 import os
 import signal
 import subprocess
@@ -256,3 +257,30 @@ def test_unreadable_checkpoint_is_reported(tmp_path):
     with pytest.raises(InputError, match=r"checkpoint.npz: unreadable checkpoint"):
         run(cfg, out)
     assert snapshot(out) == before
+
+
+def test_resume_with_another_thread_count_is_bitwise_equal(tmp_path):
+    """The production model (far field on 2 threads), interrupted, resumed on 1 thread: the
+    same trajectory as an uninterrupted 1-thread run (the far field's work blocks are fixed)."""
+    from dipsim.rundir import default_model
+
+    cfg = write_config(tmp_path / "c.toml")
+    one = functools.partial(default_model, nthreads=1)
+    assert run(cfg, tmp_path / "ref", model_factory=one) == 0
+
+    class Interrupt:
+        def __init__(self, config):
+            self.model, self.calls = default_model(config, nthreads=2), 0
+
+        def evaluate(self, x):
+            self.calls += 1
+            if self.calls == 90:
+                raise KeyboardInterrupt
+            return self.model.evaluate(x)
+
+    out = tmp_path / "resumed"
+    with pytest.raises(KeyboardInterrupt):
+        run(cfg, out, model_factory=Interrupt)
+    assert run(cfg, out, model_factory=one) == 0
+    assert "resumed at step" in (out / LOG).read_text()
+    assert_same_frames(out / TRAJECTORY, tmp_path / "ref" / TRAJECTORY)

@@ -120,7 +120,7 @@ class FarFieldPlan:
 
     Parameters from tol: s = xi r_cut solves the real-space error model, k_max = 2 xi s_k the
     Fourier one; r_cut a fixed multiple of the mean spacing (cost balance, measured in
-    benchmarks/far_field.py), at most L/3, or L/2 for small N. The mesh (`mesh`, a
+    benchmarks/far_field.py), at most L/2. The mesh (`mesh`, a
     `particle_mesh.FourierMesh`) is made once. r_cut overrides the cut-off; nthreads: threads
     for both parts (the velocities are bitwise the same for any number).
     """
@@ -147,9 +147,7 @@ class FarFieldPlan:
         if r_cut is not None and not 0.0 < r_cut <= self.L / 2:
             raise InputError(f"r_cut: must lie in (0, L/2] = (0, {self.L / 2}], got {r_cut}")
         if r_cut is None:
-            r_cut = min(self.L / 3 * (1 - 1e-9), _R_CUT_SPACINGS * spacing)
-            if self.n <= _ALL_PAIRS_N:
-                r_cut = self.L / 2
+            r_cut = min(self.L / 2, _R_CUT_SPACINGS * spacing)
         self.r_cut = float(r_cut)
         self.xi = s_real / self.r_cut
         m_max = int(np.ceil(2.0 * self.xi * s_fourier * self.L / (2.0 * np.pi)))
@@ -174,13 +172,12 @@ class FarFieldPlan:
         return self.mesh.evaluate(x)
 
 
-# Real-space cut-off: 4.5 mean spacings (L^3/N)^(1/3), near the cost balance of real and
-# Fourier space at N = 10^4 - 10^5 with real space below half the NUFFT time; at most L/3, so
-# cells stay in use (the all-pairs loop costs about twice as much per pair). Up to
-# _ALL_PAIRS_N particles all pairs with r_cut = L/2 are cheaper: the NUFFT grid shrinks from
-# 43^3 to 29^3 modes at tol = 1e-6 (CPU times, benchmarks/far_field.py and docs/notes).
+# Real-space cut-off: 4.5 mean spacings (L^3/N)^(1/3), at most L/2: the cost balance of the
+# real-space sum (grows as r_cut^3) and the mesh (grid P ~ L/r_cut), measured at phi = 0.5,
+# tol 1e-6, one thread (benchmarks/far_field.py): N = 10^3 10.5 ms (L/2 = 5 spacings: 10.1;
+# 3.5 spacings: 13.6), N = 10^4 109 ms (3.5, 4, 5, 5.5 spacings: 112, 109, 125, 145),
+# N = 10^5 1.18 s (4, 5 spacings: 1.15, 1.33 s).
 _R_CUT_SPACINGS = 4.5
-_ALL_PAIRS_N = 800
 
 
 def _gaussian_tail_root(amplitude: float, target: float) -> float:

@@ -219,6 +219,8 @@ def _interpolate(start, weights, n, m, pad, fields, out):
             out[a, 2] = s2
 
 
+_FFT_THREADS_MIN = 64
+
 # Spreading chunks: fixed, so results are bitwise the same for any number of threads (up to
 # this many threads share the spreading; each chunk has its own padded grid).
 SPREAD_CHUNKS = 4
@@ -241,6 +243,9 @@ class FourierMesh:
         self.w, self.beta = window(tol)
         n = self.grid_size = fft_size(max(2 * self.m_max + 2, self.w + 1))
         self._pad = self.w // 2 + 1
+        # FFT threads only pay on large grids (measured, 2 cores: 30^3 with two FFT threads
+        # 3.7 ms vs 3.0 ms with one; 150^3 320 vs 364 ms)
+        self._fft_workers = self.nthreads if n >= _FFT_THREADS_MIN else 1
         m = np.fft.fftfreq(n, 1.0 / n)
         mr = m[: n // 2 + 1]
         inv = 1.0 / window_transform(n, self.w, self.beta) ** 2
@@ -271,9 +276,9 @@ class FourierMesh:
         self._grids.fill(0.0)
         _spread(start, weights, n, m, pad, self._grids.reshape(SPREAD_CHUNKS, -1))
         _fold(self._grids, n, pad, self._folded)
-        spectrum = scipy.fft.rfftn(self._folded, workers=self.nthreads)
+        spectrum = scipy.fft.rfftn(self._folded, workers=self._fft_workers)
         for d, mult in enumerate(self._mult):
-            field = scipy.fft.irfftn(spectrum * mult, s=(n, n, n), workers=self.nthreads)
+            field = scipy.fft.irfftn(spectrum * mult, s=(n, n, n), workers=self._fft_workers)
             _pad_field(field, d, pad, self._fields)
         u = np.empty((g.shape[0], 3))
         _interpolate(start, weights, n, m, pad, self._fields.reshape(-1), u)

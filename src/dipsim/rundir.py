@@ -48,8 +48,9 @@ _TOKEN = "token_"
 _LOGGED_FAILURES = 20  # excluded-volume failures logged one by one; later ones only counted
 
 
-def default_model(config: RunConfig):
-    """The production velocity model: far field + near-field corrections."""
+def default_model(config: RunConfig, nthreads: int = 1):
+    """The production velocity model: far field (on nthreads threads; results do not depend on
+    it) + near-field corrections."""
     from dipsim.velocities import VelocityModel
 
     p = config.physics
@@ -59,6 +60,7 @@ def default_model(config: RunConfig):
         p.mechanism,
         p.tolerance,
         p.near_field_cutoff,
+        nthreads=nthreads,
     )
 
 

@@ -141,8 +141,9 @@ class NearField:
 class VelocityModel:
     """Reusable velocity evaluator for N spheres in a cubic box of side L (units a, U0).
 
-    Holds the far-field plan (FINUFFT plans, Ewald parameters) so a time step only pays for
+    Holds the far-field plan (Ewald parameters, mesh) so a time step only pays for
     ``evaluate``. ``near_field_cutoff`` = 0 switches the near-field corrections off.
+    ``nthreads``: threads of the far field (the velocities are bitwise the same for any).
     """
 
     def __init__(
@@ -152,6 +153,8 @@ class VelocityModel:
         mechanism: str = "dip",
         tol: float = 1e-6,
         near_field_cutoff: float = 4.0,
+        *,
+        nthreads: int = 1,
     ):
         self.mechanism = check_mechanism(mechanism)
         if not (near_field_cutoff == 0 or 2.0 < near_field_cutoff <= box_length / 2):
@@ -162,7 +165,9 @@ class VelocityModel:
         self.n_particles = int(n_particles)
         self.box_length = float(box_length)
         self.near_field_cutoff = float(near_field_cutoff)
-        self.far_field = FarFieldPlan(n_particles, box_length, mechanism=mechanism, tol=tol)
+        self.far_field = FarFieldPlan(
+            n_particles, box_length, mechanism=mechanism, tol=tol, nthreads=nthreads
+        )
         if self.near_field_cutoff:
             self._near = NearField(box_length, mechanism, near_field_cutoff)
 
