@@ -97,9 +97,9 @@ def bare_nufft(plan: FarFieldPlan, x: np.ndarray):
     return run
 
 
-def bench_far_field(sizes, phi=0.5, tol=1e-6, repeats=5):
+def bench_far_field(sizes, phi=0.5, tol=1e-6, repeats=5, nthreads=1):
     rng = np.random.default_rng(2)
-    print(f"\nfar field (dip), phi = {phi}, tol = {tol}, one thread")
+    print(f"\nfar field (dip), phi = {phi}, tol = {tol}, {nthreads} thread(s); FINUFFT 1 thread")
     head = ("N", "L", "r_cut", "grid", "w", "setup", "eval", "real", "mesh", "FINUFFT", "eval/FI")
     print("{:>7} {:>6} {:>6} {:>5} {:>3} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7}".format(*head))
     evals = {}
@@ -107,14 +107,13 @@ def bench_far_field(sizes, phi=0.5, tol=1e-6, repeats=5):
         L = box_side(n, phi)
         x = rng.uniform(0, L, (n, 3))
         t0 = CLOCK()
-        plan = FarFieldPlan(n, L, "dip", tol)
+        plan = FarFieldPlan(n, L, "dip", tol, nthreads=nthreads)
         setup = CLOCK() - t0
         reps = repeats if n <= 10_000 else 3
-        xs = plan._sorted(x)[0]  # the mesh sees cell-sorted positions, as in evaluate
         t_eval = median_time(lambda plan=plan, x=x: plan.evaluate(x), reps)
-        t_mesh = median_time(lambda plan=plan, xs=xs: plan.fourier_part(xs), reps)
+        t_mesh = median_time(lambda plan=plan, x=x: plan.fourier_part(x), reps)
         t_real = median_time(lambda plan=plan, x=x: plan.real_part(x), reps)
-        t_nufft = median_time(bare_nufft(plan, xs), reps)
+        t_nufft = median_time(bare_nufft(plan, x), reps)
         evals[n] = t_eval
         row = (n, L, plan.r_cut, plan.mesh.grid_size, plan.mesh.w, setup * 1e3, t_eval * 1e3)
         print(
@@ -144,6 +143,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="small sizes only")
     parser.add_argument("--cpu", action="store_true", help="CPU time instead of wall time")
+    parser.add_argument("--threads", type=int, default=1, help="far-field threads (default 1)")
     args = parser.parse_args()
     global CLOCK
     CLOCK = time.process_time if args.cpu else time.perf_counter
@@ -153,7 +153,10 @@ def main():
     cases = [(1000, r) for r in (4.0, 6.0, 6.7, 8.0, None)] + [(10_000, 9.14)]
     bench_real_space(cases if args.quick else [*cases, (100_000, 9.14)])
     bench_cell_list(sizes)
-    bench_direct({"spectral": bench_far_field(sizes)})
+    evals = {"1 thread": bench_far_field(sizes)}
+    if args.threads > 1:
+        evals[f"{args.threads} threads"] = bench_far_field(sizes, nthreads=args.threads)
+    bench_direct(evals)
 
 
 if __name__ == "__main__":

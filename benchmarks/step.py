@@ -55,28 +55,28 @@ class RandomVelocities:
         return u - u.mean(axis=0)
 
 
-def make_model(kind, n, L):
+def make_model(kind, n, L, nthreads=1):
     """(far, near): the velocity u = far(x) + near(x) of the model ``kind``."""
     if kind == "standin":
         return RandomVelocities().evaluate, np.zeros_like
     if kind == "farfield":
         from dipsim.far_field import FarFieldPlan
 
-        return FarFieldPlan(n, L, "dip", 1e-6).evaluate, np.zeros_like
+        return FarFieldPlan(n, L, "dip", 1e-6, nthreads=nthreads).evaluate, np.zeros_like
     from dipsim.velocities import VelocityModel
 
-    model = VelocityModel(n, L, "dip", 1e-6, 4.0)
+    model = VelocityModel(n, L, "dip", 1e-6, 4.0, nthreads=nthreads)
     return model.far_field.evaluate, model.near_field
 
 
-def run_case(n, phi, steps, model_kind, settle, workdir) -> dict:
+def run_case(n, phi, steps, model_kind, settle, workdir, nthreads=1) -> dict:
     """Pack, settle, time ``steps`` steps (after WARMUP); the numbers of one table row."""
     L = (n * 4.0 / 3.0 * np.pi / phi) ** (1.0 / 3.0)
     t0 = time.perf_counter()
     x, _ = random_packing(n, L, DC, seed=1)
     t_pack = time.perf_counter() - t0
     rss_packed = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    far, near = make_model(model_kind, n, L)
+    far, near = make_model(model_kind, n, L, nthreads)
     state = SimulationState(0, 0.0, x)
     plan = ExcludedVolume(L, DC, TOL, 1000)
     t = {k: [] for k in PARTS if k != "output"}
@@ -134,17 +134,22 @@ def main():
     parser.add_argument("--large", action="store_true", help="add N = 10^4 and 10^5, phi 0.3")
     parser.add_argument("--model", choices=("standin", "farfield", "real"), default="standin")
     parser.add_argument("--settle", type=int, default=0, help="untimed steps before timing")
+    parser.add_argument("--threads", type=int, default=1, help="far-field threads")
     parser.add_argument("--case", nargs=3, type=float, help=argparse.SUPPRESS)  # N phi steps
     args = parser.parse_args()
     if args.case:  # one case, in this (fresh) process: the row as JSON on stdout
         n, phi, steps = int(args.case[0]), args.case[1], int(args.case[2])
         with tempfile.TemporaryDirectory() as workdir:
-            print(json.dumps(run_case(n, phi, steps, args.model, args.settle, workdir)))
+            row = run_case(n, phi, steps, args.model, args.settle, workdir, args.threads)
+            print(json.dumps(row))
         return
     cases = [(1000, phi, 30 if args.quick else 60) for phi in (0.1, 0.3, 0.5, 0.59)]
     if args.large:
         cases += [(10_000, 0.3, 10), (100_000, 0.3, 3)]
-    print(f"one time step, model = {args.model}, dt = {DT}, frame every {EVERY} steps, ms")
+    print(
+        f"one time step, model = {args.model}, far field on {args.threads} thread(s), dt = {DT},"
+        f" frame every {EVERY} steps, ms"
+    )
     print(f"{platform.processor() or platform.machine()}, numpy {np.__version__}")
     print(
         f"{'N':>7} {'phi':>5} {'pack[s]':>7} "
@@ -155,6 +160,7 @@ def main():
     )
     for n, phi, steps in cases:
         cmd = [sys.executable, __file__, "--model", args.model, "--settle", str(args.settle)]
+        cmd += ["--threads", str(args.threads)]
         cmd += ["--case", str(n), str(phi), str(steps)]
         out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
         print_row(json.loads(out.strip().splitlines()[-1]))

@@ -120,7 +120,7 @@ class FarFieldPlan:
 
     Parameters from tol: s = xi r_cut solves the real-space error model, k_max = 2 xi s_k the
     Fourier one; r_cut a fixed multiple of the mean spacing (cost balance, measured in
-    benchmarks/far_field.py), at most L/2. The mesh (`mesh`, a
+    benchmarks/far_field.py), or L/2 for N up to about 1300. The mesh (`mesh`, a
     `particle_mesh.FourierMesh`) is made once. r_cut overrides the cut-off; nthreads: threads
     for both parts (the velocities are bitwise the same for any number).
     """
@@ -147,7 +147,9 @@ class FarFieldPlan:
         if r_cut is not None and not 0.0 < r_cut <= self.L / 2:
             raise InputError(f"r_cut: must lie in (0, L/2] = (0, {self.L / 2}], got {r_cut}")
         if r_cut is None:
-            r_cut = min(self.L / 2, _R_CUT_SPACINGS * spacing)
+            r_cut = _R_CUT_SPACINGS * spacing
+            if self.L / 2 <= _ALL_PAIRS_SPACINGS * spacing:
+                r_cut = self.L / 2
         self.r_cut = float(r_cut)
         self.xi = s_real / self.r_cut
         m_max = int(np.ceil(2.0 * self.xi * s_fourier * self.L / (2.0 * np.pi)))
@@ -172,12 +174,14 @@ class FarFieldPlan:
         return self.mesh.evaluate(x)
 
 
-# Real-space cut-off: 4.5 mean spacings (L^3/N)^(1/3), at most L/2: the cost balance of the
-# real-space sum (grows as r_cut^3) and the mesh (grid P ~ L/r_cut), measured at phi = 0.5,
-# tol 1e-6, one thread (benchmarks/far_field.py): N = 10^3 10.5 ms (L/2 = 5 spacings: 10.1;
-# 3.5 spacings: 13.6), N = 10^4 109 ms (3.5, 4, 5, 5.5 spacings: 112, 109, 125, 145),
-# N = 10^5 1.18 s (4, 5 spacings: 1.15, 1.33 s).
+# Real-space cut-off: 4.5 mean spacings (L^3/N)^(1/3), or L/2 where that is at most 5.5
+# spacings (N <= 1331): the cost balance of the real-space sum (grows as r_cut^3) and the mesh
+# (grid P ~ L/r_cut), measured at phi = 0.5, tol 1e-6 (benchmarks/far_field.py): N = 10^3,
+# L/2 = 5 spacings: 10.1 ms on one thread, 6.5 ms on two (4.5 spacings: 10.5, 7.2; 3.5: 13.6,
+# 11.0); N = 10^4, 4.5 spacings: 109 ms (3.5, 4, 5, 5.5 spacings: 112, 109, 125, 145);
+# N = 10^5, 4.5 spacings: 1.18 s (4, 5 spacings: 1.15, 1.33 s).
 _R_CUT_SPACINGS = 4.5
+_ALL_PAIRS_SPACINGS = 5.5
 
 
 def _gaussian_tail_root(amplitude: float, target: float) -> float:
