@@ -46,7 +46,7 @@ def test_no_command_prints_help_and_exits_2(capsys):
 def test_info_lists_dependencies(capsys):
     assert main(["info"]) == 0
     out = capsys.readouterr().out
-    assert "numba" in out and "finufft" in out
+    assert "numba" in out and "spheropack" in out
 
 
 def test_bad_thread_count_is_refused_before_anything_runs(tmp_path):

@@ -85,7 +85,7 @@ def test_single_particle_does_not_move(method):
 def test_total_velocity_is_zero(method, tol, rng):
     """sum_alpha u_alpha = 0 (M odd) to float64 round-off (1e-14 of N max|u|; 1e-17 seen), at
     any tol. Real space: u_a += K, u_b -= K. Fourier space: sum_k M(k) |S(k)|^2 = 0 by k -> -k;
-    FINUFFT's type 2 is the exact adjoint of its type 1 and keeps S(-k) = conj S(k)."""
+    the mesh's interpolation is the exact adjoint of its spreading and keeps S(-k) = conj S(k)."""
     x, L = hard_spheres(200, 0.4, rng)
     u = far_field_velocities(x, L, tol=tol, method=method)
     assert np.abs(u.sum(axis=0)).max() < 1e-14 * len(x) * np.abs(u).max()

@@ -79,7 +79,7 @@ def window_transform(n: int, w: int, beta: float) -> np.ndarray:
 def window_polynomials(w: int, beta: float) -> np.ndarray:
     """coef (D + 1, w): phi(k + delta - w/2) = sum_i coef[i, k] x^i with x = 2 delta - 1, for
     delta in [0, 1) and grid points k < w (Chebyshev interpolation of degree D = w + 6, the
-    piecewise-polynomial window evaluation of FINUFFT); max error below 1e-11 (tested)."""
+    piecewise-polynomial window evaluation of FINUFFT); max error within 1 % of tol (tested)."""
     degree = w + 6
     x = np.cos(np.pi * (np.arange(degree + 1) + 0.5) / (degree + 1))
     z = np.arange(w)[None, :] + 0.5 * (x[:, None] + 1.0) - 0.5 * w

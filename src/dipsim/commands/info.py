@@ -9,7 +9,7 @@ from dipsim.provenance import metadata, version_string
 NAME = "info"
 HELP = "print the dipsim version, git commit and dependency versions"
 
-_DEPENDENCIES = ("numpy", "scipy", "numba", "finufft", "gsd", "spheropack", "matplotlib")
+_DEPENDENCIES = ("numpy", "scipy", "numba", "gsd", "spheropack", "matplotlib", "dask")
 
 
 def configure(parser):
