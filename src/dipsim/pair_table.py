@@ -96,15 +96,16 @@ def load_table(path=TABLE_PATH) -> dict:
     return table
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, parallel=True)
 def _evaluate_splines(r, breaks, coef, lookup, cell, powers, r_min, out):
     """out[c, j] = P_c(log(max(r_j, r_min) - 2)) r_j^-powers[c]: piecewise polynomials with
     coefficients coef[q, interval, c] (highest degree first). The interval comes from a uniform
     grid of cells (width `cell`, each no wider than the narrowest interval) whose first
-    interval is lookup[cell index]; s beyond the last break uses the last polynomial."""
+    interval is lookup[cell index]; s beyond the last break uses the last polynomial. Each value
+    is computed alone (numba prange over j), so the thread count does not change it."""
     degree = coef.shape[0] - 1
     last = breaks.size - 2
-    for j in range(r.size):
+    for j in numba.prange(r.size):
         rr = max(r[j], r_min)
         s = math.log(rr - 2.0)
         k = min(max(int((s - breaks[0]) / cell), 0), lookup.size - 1)
