@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(BIN)/dipsim info
-	$(BIN)/dipsim run examples/demo.toml --out demo-run
+	$(BIN)/dipsim run examples/demo.toml --out demo-run --threads 2
 	$(BIN)/dipsim analyze demo-run
 	$(BIN)/dipsim render demo-run --color speed
 	$(BIN)/dipsim pair --out demo-run/pair --force
