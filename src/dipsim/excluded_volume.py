@@ -75,12 +75,33 @@ def _separation(x, L, inv_l, i, j):
 
 
 @njit(cache=True)
-def _measure(x, L, ci, cj, sep):
-    """sep[k] = (separation, R) of every candidate pair; returns the smallest R."""
+def _image_shifts(x, L, ci, cj):
+    """L rint((x_i - x_j)/L) per pair: the minimum-image shift, fixed while a sweep list lives
+    (its spheres move less than SWEEP_SKIN, its pairs are far closer than L/2), so that
+    `_shifted` gives the minimum-image separation bitwise without rounding per visit."""
     inv_l = 1.0 / L
+    shift = np.empty((ci.shape[0], 3))
+    for k in range(ci.shape[0]):
+        for d in range(3):
+            shift[k, d] = L * np.rint((x[ci[k], d] - x[cj[k], d]) * inv_l)
+    return shift
+
+
+@njit(cache=True, inline="always")
+def _shifted(x, shift, k, i, j):
+    """x_i - x_j - shift[k] and its length."""
+    d0 = x[i, 0] - x[j, 0] - shift[k, 0]
+    d1 = x[i, 1] - x[j, 1] - shift[k, 1]
+    d2 = x[i, 2] - x[j, 2] - shift[k, 2]
+    return d0, d1, d2, np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+
+
+@njit(cache=True)
+def _measure(x, shift, ci, cj, sep):
+    """sep[k] = (separation, R) of every candidate pair; returns the smallest R."""
     r_min = np.inf
     for k in range(ci.shape[0]):
-        sep[k, 0], sep[k, 1], sep[k, 2], sep[k, 3] = _separation(x, L, inv_l, ci[k], cj[k])
+        sep[k, 0], sep[k, 1], sep[k, 2], sep[k, 3] = _shifted(x, shift, k, ci[k], cj[k])
         r_min = min(r_min, sep[k, 3])
     return r_min
 
@@ -124,13 +145,13 @@ def _gauss_seidel(
     """
     n = x.shape[0]
     k_pairs = ci.shape[0]
-    inv_l = 1.0 / L
+    shift = _image_shifts(x, L, ci, cj)
     max_move2 = max_move * max_move
     sep = np.empty((k_pairs, 4))
     it, resume, s_min = state[0], state[1], sweep_min[0]
     k0 = 0
     if resume < 0:
-        r_min = _measure(x, L, ci, cj, sep)
+        r_min = _measure(x, shift, ci, cj, sep)
         if r_min >= dc - tol or it == max_iter:
             return 0 if r_min >= dc - tol else 1, r_min
         if it == 0:
@@ -148,7 +169,7 @@ def _gauss_seidel(
         resume = -1
         for k in range(k0, k_pairs):
             i, j = ci[k], cj[k]
-            d0, d1, d2, r = _separation(x, L, inv_l, i, j)
+            d0, d1, d2, r = _shifted(x, shift, k, i, j)
             s_min = min(s_min, r)
             if r >= dc:
                 continue
@@ -182,7 +203,7 @@ def _gauss_seidel(
             state[0] = it
             return 0, s_min
         if s_min >= dc - tol or it == max_iter:
-            r_min = _measure(x, L, ci, cj, sep)
+            r_min = _measure(x, shift, ci, cj, sep)
             if r_min >= dc - tol or it == max_iter:
                 state[0] = it
                 return 0 if r_min >= dc - tol else 1, r_min
