@@ -284,3 +284,24 @@ def test_resume_with_another_thread_count_is_bitwise_equal(tmp_path):
     assert run(cfg, out, model_factory=one) == 0
     assert "resumed at step" in (out / LOG).read_text()
     assert_same_frames(out / TRAJECTORY, tmp_path / "ref" / TRAJECTORY)
+
+
+def test_resume_by_another_version_is_logged(tmp_path, monkeypatch):
+    """A run resumed by another dipsim version or commit says so: its later steps follow the
+    new code, so bitwise equality with an uninterrupted run no longer holds."""
+    import dipsim.rundir
+
+    cfg = write_config(tmp_path / "c.toml")
+    out = tmp_path / "run"
+    interrupted_run(cfg, out, at=50)
+    assert run(cfg, out, force=False) == 0  # same version: no warning
+    assert "warning: the run was started by" not in (out / LOG).read_text()
+    other = tmp_path / "other"
+    interrupted_run(cfg, other, at=50)
+    real = dipsim.rundir.metadata
+    monkeypatch.setattr(
+        dipsim.rundir, "metadata", lambda **kw: {**real(**kw), "git_commit": "f" * 40}
+    )
+    assert run(cfg, other) == 0
+    text = (other / LOG).read_text()
+    assert "warning: the run was started by dipsim" in text and "resumed at step" in text

@@ -31,12 +31,13 @@ from dipsim.errors import InputError
 from dipsim.excluded_volume import SKIN, min_separation
 from dipsim.integrators import SimulationState
 from dipsim.packing import initial_positions
-from dipsim.provenance import metadata
+from dipsim.provenance import metadata, version_string
 from dipsim.simulation import StepParameters, run_steps
 from dipsim.trajectory import (
     Contacts,
     FrameData,
     TrajectoryWriter,
+    read_metadata,
     restore_trajectory,
 )
 
@@ -241,7 +242,18 @@ def _drive(config: RunConfig, out: Path, model, quiet, log, checkpoint) -> None:
     else:
         start, velocity, _, stats = checkpoint
         stats.pop("finished", None)
-        log(f"resumed at step {start.step} of {n_steps}")
+        log(f"resumed at step {start.step} of {n_steps} by {version_string()}")
+        started = read_metadata(out / TRAJECTORY)
+        now = metadata()
+        if (started.get("dipsim_version"), started.get("git_commit")) != (
+            now["dipsim_version"],
+            now["git_commit"],
+        ):
+            log(
+                f"warning: the run was started by dipsim {started.get('dipsim_version')} "
+                f"(commit {str(started.get('git_commit'))[:12]}); the steps from here on are "
+                "this version's, so the trajectory need not equal an uninterrupted run of either"
+            )
         writer = TrajectoryWriter(out / TRAJECTORY, s.box_length, append=True)
     resumed_step = start.step if checkpoint is not None else -1
     r0 = config.physics.contact_distance + SKIN
