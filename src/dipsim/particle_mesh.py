@@ -123,13 +123,14 @@ def _row_offsets(start, a, n, m, pad, w, r0, r1):
 
 @njit(cache=True, parallel=True)
 def _spread(start, weights, n, m, pad, grids):
-    """grids[c] (flat, rows of length m) += phi phi phi for the particles of chunk c (unit
-    strengths). The chunks are fixed (not per thread), so the sum does not depend on the
+    """grids[c] (flat, rows of length m) = sum of phi phi phi over the particles of chunk c
+    (unit strengths). The chunks are fixed (not per thread), so the sum does not depend on the
     number of threads; `_fold` adds them up in order."""
     w = weights.shape[2]
     n_chunks = grids.shape[0]
     for c in prange(n_chunks):
         grid = grids[c]
+        grid[:] = 0.0
         r0 = np.empty(w, np.int64)
         r1 = np.empty(w, np.int64)
         for a in range(c * start.shape[0] // n_chunks, (c + 1) * start.shape[0] // n_chunks):
@@ -256,7 +257,7 @@ class FourierMesh:
         mult = fourier(k, xi, q, c)  # (n, n, n/2 + 1, 3), purely imaginary
         self._mult = [np.ascontiguousarray(mult[..., d] * scale) for d in range(3)]
         m = n + 2 * self._pad + self.w  # padded length of axis 2
-        self._grids = np.zeros((SPREAD_CHUNKS, n, n, m))
+        self._grids = np.empty((SPREAD_CHUNKS, n, n, m))
         self._folded = np.empty((n, n, n))
         self._fields = np.empty((n, n, m, 3))
         self._coef = window_polynomials(self.w, self.beta)
@@ -273,7 +274,6 @@ class FourierMesh:
         start = np.empty((g.shape[0], 3), np.int64)
         weights = np.empty((g.shape[0], 3, w))
         _window_weights(g, self._coef, start, weights)
-        self._grids.fill(0.0)
         _spread(start, weights, n, m, pad, self._grids.reshape(SPREAD_CHUNKS, -1))
         _fold(self._grids, n, pad, self._folded)
         spectrum = scipy.fft.rfftn(self._folded, workers=self._fft_workers)
