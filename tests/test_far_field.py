@@ -218,3 +218,10 @@ def test_spectral_matches_direct_at_larger_n(phi, rng):
         ref = far_field_velocities(x, L, mechanism, method="direct")
         for tol in (1e-4, 1e-6):
             assert max_error(far_field_velocities(x, L, mechanism, tol=tol), ref) < tol
+
+
+def test_velocities_do_not_depend_on_the_thread_count(rng):
+    """Bitwise: 1 thread, 2 (real space and mesh side by side) and 3 (then 1 + 2)."""
+    x, L = hard_spheres(300, 0.4, rng)
+    u = [FarFieldPlan(300, L, "dip", 1e-6, nthreads=t).evaluate(x) for t in (1, 2, 3)]
+    assert np.array_equal(u[0], u[1]) and np.array_equal(u[0], u[2])

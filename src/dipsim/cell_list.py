@@ -51,7 +51,7 @@ def cells_per_side(L: float, r_cut: float, reach: int = 1) -> int:
     return m if m >= 2 * reach + 1 else 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _cell_sort(x, L, m):
     """Wrap x into [0, L)^3 and sort by cell: (positions in cell order, order, cell starts)."""
     n = x.shape[0]

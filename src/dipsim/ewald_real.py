@@ -261,7 +261,7 @@ def _rows(x0, x1, x2, start, m, stencil, max_runs, a_lo, a_hi, L, rc2, xi, q, c,
         c1 += 1
 
 
-@njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
+@njit(cache=True, parallel=True, nogil=True, fastmath=_FAST, error_model="numpy")
 def _sum_blocks(x0, x1, x2, start, m, stencil, max_runs, bounds, L, rc2, xi, q, c):
     """The whole half-stencil sum, (u0, u1, u2) in sorted order, in row blocks
     bounds[t] .. bounds[t + 1] (numba prange), each with its own accumulator; the blocks are

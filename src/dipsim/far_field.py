@@ -16,6 +16,7 @@ with zero mean flow, split by `ewald_kernels` into a real-space and a Fourier-sp
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from numba import njit
@@ -122,7 +123,8 @@ class FarFieldPlan:
     Fourier one; r_cut a fixed multiple of the mean spacing (cost balance, measured in
     benchmarks/far_field.py), or L/2 for N up to about 1300. The mesh (`mesh`, a
     `particle_mesh.FourierMesh`) is made once. r_cut overrides the cut-off; nthreads: threads
-    for both parts (the velocities are bitwise the same for any number).
+    (with two or more, real space and mesh run concurrently on half each; the velocities are
+    bitwise the same for any number).
     """
 
     def __init__(
@@ -157,13 +159,23 @@ class FarFieldPlan:
         if int(nthreads) < 1:
             raise InputError(f"nthreads: must be a positive integer, got {nthreads}")
         self.nthreads = int(nthreads)
+        # with several threads the two parts run side by side, each on half of them: the
+        # mesh's FFTs are serial on small grids and would leave cores idle (N = 1000, phi 0.5,
+        # two threads: 5.2-6.3 ms side by side, 6.2-7.3 ms one after the other)
+        real_threads = max(1, self.nthreads // 2)
+        mesh_threads = max(1, self.nthreads - real_threads)
+        self._pool = ThreadPoolExecutor(1) if self.nthreads > 1 else None
         args = (self.L, self.r_cut, self.xi, self.q, self.c)
-        self._real = RealSpaceSum(self.n, *args, self.tol, nthreads=self.nthreads)
-        self.mesh = FourierMesh(self.L, self.xi, self.q, self.c, m_max, self.tol, self.nthreads)
+        self._real = RealSpaceSum(self.n, *args, self.tol, nthreads=real_threads)
+        self.mesh = FourierMesh(self.L, self.xi, self.q, self.c, m_max, self.tol, mesh_threads)
 
     def evaluate(self, x) -> np.ndarray:
         """Far-field velocities (N, 3) at positions x (N, 3) (any real values: wrapped)."""
-        return self.real_part(x) + self.fourier_part(x)
+        if self._pool is None:
+            return self.real_part(x) + self.fourier_part(x)
+        real = self._pool.submit(self.real_part, x)  # numba kernels release the GIL
+        fourier = self.fourier_part(x)
+        return real.result() + fourier
 
     def real_part(self, x) -> np.ndarray:
         """Real-space sum alone (N, 3) (`ewald_real.RealSpaceSum`)."""

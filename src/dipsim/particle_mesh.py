@@ -92,7 +92,7 @@ def window_polynomials(w: int, beta: float) -> np.ndarray:
     return coef
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def _window_weights(g, coef, start, weights):
     """For each particle a and axis d: start[a, d] = j = ceil(g[a, d] - w/2) and the window
     weights weights[a, d, k] = phi(j + k - g[a, d]), k < w (grid points j .. j + w - 1), by
@@ -121,7 +121,7 @@ def _row_offsets(start, a, n, m, pad, w, r0, r1):
         r1[k] = ((start[a, 1] + k) % n) * m + pad + start[a, 2]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def _spread(start, weights, n, m, pad, grids):
     """grids[c] (flat, rows of length m) = sum of phi phi phi over the particles of chunk c
     (unit strengths). The chunks are fixed (not per thread), so the sum does not depend on the
@@ -145,7 +145,7 @@ def _spread(start, weights, n, m, pad, grids):
                         row[k2] += f * w2[k2]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def _fold(grids, n, pad, out):
     """out[..., j] = sum over chunks (in order) of the padded entries at j, j + n, j - n."""
     m = grids.shape[3]
@@ -163,7 +163,7 @@ def _fold(grids, n, pad, out):
                     o[j - pad - n] += g[j]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def _pad_field(f, d, pad, out):
     """out[i0, i1, pad + j, d] = f[i0, i1, j mod n] over the padded range of j."""
     n = f.shape[0]
@@ -180,7 +180,7 @@ def _pad_field(f, d, pad, out):
                 row[pad + n + j, d] = src[j]
 
 
-@njit(cache=True, parallel=True, fastmath=True)
+@njit(cache=True, parallel=True, nogil=True, fastmath=True)
 def _interpolate(start, weights, n, m, pad, fields, out):
     """out[a, d] = sum over the window of phi phi phi fields[..., d]: the adjoint of `_spread`
     (fields flat, rows of length m, the three components interleaved). fastmath lets LLVM
