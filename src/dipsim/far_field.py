@@ -24,7 +24,7 @@ from numba import njit
 from dipsim.cell_list import check_box, check_positions
 from dipsim.errors import InputError
 from dipsim.ewald_kernels import fourier, pair_velocity
-from dipsim.ewald_real import RealSpaceSum
+from dipsim.ewald_real import RealSpaceSum, choose_cells
 from dipsim.mechanisms import check_mechanism, lambda4_strength, stokes_dipole_strength
 from dipsim.particle_mesh import FourierMesh
 
@@ -120,8 +120,8 @@ class FarFieldPlan:
     """Reusable set-up of the spectral far field for n particles in a cubic box of side L.
 
     Parameters from tol: s = xi r_cut solves the real-space error model, k_max = 2 xi s_k the
-    Fourier one; r_cut a fixed multiple of the mean spacing (cost balance, measured in
-    benchmarks/far_field.py), or L/2 for N up to about 1300. The mesh (`mesh`, a
+    Fourier one; r_cut from a cost model of the two parts over the possible grid sizes
+    (`_balanced_cut`), between 4 mean spacings and L/2. The mesh (`mesh`, a
     `particle_mesh.FourierMesh`) is made once. r_cut overrides the cut-off; nthreads: threads
     (with two or more, real space and mesh run concurrently on half each; the velocities are
     bitwise the same for any number).
@@ -145,13 +145,10 @@ class FarFieldPlan:
         self.q, self.c = strengths(mechanism)
         self.mechanism = mechanism
         s_real, s_fourier = _parameters(self.tol)
-        spacing = (self.L**3 / self.n) ** (1.0 / 3.0)
         if r_cut is not None and not 0.0 < r_cut <= self.L / 2:
             raise InputError(f"r_cut: must lie in (0, L/2] = (0, {self.L / 2}], got {r_cut}")
         if r_cut is None:
-            r_cut = _R_CUT_SPACINGS * spacing
-            if self.L / 2 <= _ALL_PAIRS_SPACINGS * spacing:
-                r_cut = self.L / 2
+            r_cut = _balanced_cut(self.n, self.L, s_real, s_fourier, self.tol, int(nthreads))
         self.r_cut = float(r_cut)
         self.xi = s_real / self.r_cut
         m_max = int(np.ceil(2.0 * self.xi * s_fourier * self.L / (2.0 * np.pi)))
@@ -186,14 +183,50 @@ class FarFieldPlan:
         return self.mesh.evaluate(x)
 
 
-# Real-space cut-off: 4.5 mean spacings (L^3/N)^(1/3), or L/2 where that is at most 5.5
-# spacings (N <= 1331): the cost balance of the real-space sum (grows as r_cut^3) and the mesh
-# (grid P ~ L/r_cut), measured at phi = 0.5, tol 1e-6 (benchmarks/far_field.py): N = 10^3,
-# L/2 = 5 spacings: 10.1 ms on one thread, 6.5 ms on two (4.5 spacings: 10.5, 7.2; 3.5: 13.6,
-# 11.0); N = 10^4, 4.5 spacings: 109 ms (3.5, 4, 5, 5.5 spacings: 112, 109, 125, 145);
-# N = 10^5, 4.5 spacings: 1.18 s (4, 5 spacings: 1.15, 1.33 s).
-_R_CUT_SPACINGS = 4.5
-_ALL_PAIRS_SPACINGS = 5.5
+# Cost model of one evaluation (seconds; constants measured on the 2-core VM,
+# docs/benchmarks.md: ~21 ns per real-space pair in the all-pairs loop, ~30 ns over cells,
+# ~3 ns per particle and window weight, and
+# ~4e-9 s per grid point and log2 of the grid size for the grid work: four FFTs, fold, pad;
+# mesh at N = 10^3: 4.5 / 6.0 / 10 ms on 30^3 / 36^3 / 48^3). Only the ratios matter: they
+# pick r_cut among the grid sizes.
+_PAIR_COST_ALL, _PAIR_COST_CELLS, _WEIGHT_COST, _GRID_COST = 21e-9, 30e-9, 3e-9, 4e-9
+_MIN_CUT_SPACINGS = 4.0  # the real-space error model was fitted down to ~4 mean spacings
+
+
+def _balanced_cut(n: int, L: float, s_real: float, s_fourier: float, tol: float, nthreads: int):
+    """r_cut for the least modelled cost, at most L/2, at least 4 mean spacings (or L/2).
+
+    The mesh cost depends on r_cut only through the grid size P = fft_size(2 m_max + 2),
+    m_max = ceil(xi s_f L / pi), xi = s_real / r_cut, so each candidate grid is taken with the
+    smallest r_cut that keeps it; the real-space cost grows as r_cut^3. One thread: the two
+    costs add; with more, the parts run side by side and the larger one counts. Measured at
+    N = 10^3, phi 0.5, tol 1e-6, two threads: the chosen 9.34 (grid 32) took 4.9 ms, against
+    5.9 ms at 8.23 (grid 36) and 6.4 ms at L/2 (grid 30); one thread: 9.7 ms at the chosen
+    8.23, 9.6 at 9.34, 10.0 at L/2."""
+    from dipsim.particle_mesh import fft_size, window
+
+    half = L / 2
+    low = min(half, _MIN_CUT_SPACINGS * (L**3 / n) ** (1.0 / 3.0))
+    w = window(tol)[0]
+    mesh_window = _WEIGHT_COST * n * w**3
+
+    def m_max(r_cut):
+        return math.ceil(s_real / r_cut * s_fourier * L / math.pi)
+
+    best = (math.inf, half)
+    grid = fft_size(2 * m_max(half) + 2)
+    while True:
+        top = (grid - 2) // 2  # largest m_max this grid holds
+        r_cut = max(low, min(half, s_real * s_fourier * L / (math.pi * top) * (1 + 1e-9)))
+        pairs = 0.5 * n * (n - 1) * min(1.0, 4.0 * math.pi * r_cut**3 / (3.0 * L**3))
+        all_pairs = choose_cells(n, L, r_cut) == 0
+        real = (_PAIR_COST_ALL if all_pairs else _PAIR_COST_CELLS) * pairs
+        mesh = mesh_window + _GRID_COST * grid**3 * math.log2(grid**3)
+        cost = real + mesh if nthreads == 1 else max(real, mesh)
+        best = min(best, (cost, r_cut))
+        if r_cut <= low:
+            return best[1]
+        grid = fft_size(grid + 1)
 
 
 def _gaussian_tail_root(amplitude: float, target: float) -> float:
