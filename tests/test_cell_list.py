@@ -6,7 +6,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from dipsim import cell_list
-from dipsim.cell_list import VerletList, cell_pairs, cells_per_side, neighbor_pairs
+from dipsim.cell_list import VerletList, add_pair, cell_pairs, cells_per_side, neighbor_pairs
 from dipsim.errors import InputError
 
 
@@ -157,3 +157,12 @@ def test_verlet_list_is_sorted_kept_for_small_moves_and_rebuilt_for_large(rng):
     i3, j3 = verlet.pairs(y, max_move)
     assert verlet.builds == 2
     assert list(zip(i3.tolist(), j3.tolist(), strict=True)) == sorted(brute_force(y, L, r_list))
+
+
+def test_add_pair_is_antisymmetric():
+    a = np.arange(12.0).reshape(4, 3)
+    before = a.copy()
+    add_pair(a, 1, 3, 0.5, -2.0, 4.0)
+    np.testing.assert_array_equal(a[1] - before[1], [0.5, -2.0, 4.0])
+    np.testing.assert_array_equal(a[3] - before[3], [-0.5, 2.0, -4.0])
+    np.testing.assert_array_equal(a[[0, 2]], before[[0, 2]])

@@ -21,6 +21,17 @@ from numba import njit
 from dipsim.errors import InputError
 
 
+@njit(cache=True, inline="always")
+def add_pair(a, i, j, v0, v1, v2):
+    """a[i] += v, a[j] -= v: the antisymmetric update of one pair (rows of an (N, 3) array)."""
+    a[i, 0] += v0
+    a[i, 1] += v1
+    a[i, 2] += v2
+    a[j, 0] -= v0
+    a[j, 1] -= v1
+    a[j, 2] -= v2
+
+
 def check_box(L) -> float:
     """Side of a cubic box from a scalar or a length-3 sequence of equal sides."""
     sides = np.atleast_1d(np.asarray(L, dtype=float))

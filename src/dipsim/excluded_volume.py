@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from dipsim.cell_list import VerletList, neighbor_pairs
+from dipsim.cell_list import VerletList, add_pair, neighbor_pairs
 from dipsim.errors import InputError
 from dipsim.trajectory import Contacts
 
@@ -181,18 +181,8 @@ def _gauss_seidel(
                 d0, d1, d2 = s * d0, s * d1, s * d2
             else:  # coincident centres: any direction will do, take the field axis
                 d0, d1, d2 = 0.0, 0.0, 0.5 * dc
-            x[i, 0] += d0
-            x[i, 1] += d1
-            x[i, 2] += d2
-            x[j, 0] -= d0
-            x[j, 1] -= d1
-            x[j, 2] -= d2
-            moved[i, 0] += d0
-            moved[i, 1] += d1
-            moved[i, 2] += d2
-            moved[j, 0] -= d0
-            moved[j, 1] -= d1
-            moved[j, 2] -= d2
+            add_pair(x, i, j, d0, d1, d2)
+            add_pair(moved, i, j, d0, d1, d2)
             mi = moved[i, 0] ** 2 + moved[i, 1] ** 2 + moved[i, 2] ** 2
             mj = moved[j, 0] ** 2 + moved[j, 1] ** 2 + moved[j, 2] ** 2
             if max(mi, mj) > max_move2:

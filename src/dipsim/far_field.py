@@ -26,7 +26,7 @@ from dipsim.errors import InputError
 from dipsim.ewald_kernels import fourier, pair_velocity
 from dipsim.ewald_real import RealSpaceSum, choose_cells
 from dipsim.mechanisms import check_mechanism, lambda4_strength, stokes_dipole_strength
-from dipsim.particle_mesh import FourierMesh
+from dipsim.particle_mesh import FourierMesh, fft_size, window
 
 METHODS = ("spectral", "direct")
 
@@ -152,7 +152,6 @@ class FarFieldPlan:
         self.r_cut = float(r_cut)
         self.xi = s_real / self.r_cut
         m_max = int(np.ceil(2.0 * self.xi * s_fourier * self.L / (2.0 * np.pi)))
-        self.n_modes = 2 * m_max + 1  # odd: modes -m_max..m_max, every k with its -k
         if int(nthreads) < 1:
             raise InputError(f"nthreads: must be a positive integer, got {nthreads}")
         self.nthreads = int(nthreads)
@@ -203,8 +202,6 @@ def _balanced_cut(n: int, L: float, s_real: float, s_fourier: float, tol: float,
     N = 10^3, phi 0.5, tol 1e-6, two threads: the chosen 9.34 (grid 32) took 4.9 ms, against
     5.9 ms at 8.23 (grid 36) and 6.4 ms at L/2 (grid 30); one thread: 9.7 ms at the chosen
     8.23, 9.6 at 9.34, 10.0 at L/2."""
-    from dipsim.particle_mesh import fft_size, window
-
     half = L / 2
     low = min(half, _MIN_CUT_SPACINGS * (L**3 / n) ** (1.0 / 3.0))
     w = window(tol)[0]

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from dipsim.cell_list import VerletList
+from dipsim.cell_list import VerletList, add_pair
 from dipsim.errors import InputError
 from dipsim.far_field import FarFieldPlan
 from dipsim.mechanisms import check_mechanism, far_field_pair_functions
@@ -107,12 +107,7 @@ def _scatter(ci, cj, sel, dx, r, exact, far, u):
         b = exact[1, p] - (far[0, 1] * r2 + far[1, 1] * r4)
         c = exact[2, p] - (far[0, 2] * r2 + far[1, 2] * r4)
         v0, v1, v2 = _pair_velocity(dx[p, 0], dx[p, 1], dx[p, 2], r[p], a, b, c)
-        u[i, 0] += v0
-        u[i, 1] += v1
-        u[i, 2] += v2
-        u[j, 0] -= v0
-        u[j, 1] -= v1
-        u[j, 2] -= v2
+        add_pair(u, i, j, v0, v1, v2)
 
 
 class NearField:
