@@ -16,6 +16,7 @@ from dipsim.particle_mesh import (
     _spread,
     _window_weights,
     fft_size,
+    padded_width,
     window,
     window_polynomials,
     window_transform,
@@ -73,20 +74,31 @@ def mesh_pieces(rng, n_grid=24, tol=1e-6, n=40):
     m = n_grid + 2 * pad + w
     g = rng.uniform(0, n_grid, (n, 3))
     start = np.empty((n, 3), np.int64)
-    weights = np.empty((n, 3, w))
+    weights = np.empty((n, 3, padded_width(w)))
     _window_weights(g, window_polynomials(w, beta), start, weights)
     return n_grid, w, pad, m, g, start, weights
 
 
-def test_spreading_matches_a_brute_force_periodic_sum(rng):
+# every padded window width (4, 8, 12, 16: each vector count of simd.dot_rows), on a large
+# grid and on the smallest one FourierMesh makes (w + 1, rounded up), where windows wrap
+# around and the padding entries fold onto both ends
+PIECES = [(tol, big) for tol in (0.1, 1e-3, 1e-6, 1e-8) for big in (False, True)]
+
+
+def grid_for(tol, big):
+    return 24 if big else fft_size(window(tol)[0] + 1)
+
+
+@pytest.mark.parametrize(("tol", "big"), PIECES)
+def test_spreading_matches_a_brute_force_periodic_sum(tol, big, rng):
     """grid[j] = sum_a prod_d phi(j_d - g_ad + n l_d) over images l (the window is shorter
     than the grid, so one image at most contributes)."""
-    n_grid, w, pad, m, g, start, weights = mesh_pieces(rng)
+    n_grid, w, pad, m, g, start, weights = mesh_pieces(rng, grid_for(tol, big), tol)
     padded = np.zeros((3, n_grid, n_grid, m))  # three spreading chunks
-    _spread(start, weights, n_grid, m, pad, padded.reshape(3, -1))
+    _spread(start, weights, n_grid, m, pad, w, padded.reshape(3, -1))
     grid = np.empty((n_grid,) * 3)
     _fold(padded, n_grid, pad, grid)
-    beta = window(1e-6)[1]
+    beta = window(tol)[1]
     j = np.arange(n_grid)
     ref = np.zeros_like(grid)
     for a in range(len(g)):
@@ -95,15 +107,16 @@ def test_spreading_matches_a_brute_force_periodic_sum(rng):
             z = (j[:, None] - g[a, d] + n_grid * np.arange(-1, 2)[None, :]).ravel()
             phi.append(es(z, w, beta).reshape(n_grid, 3).sum(axis=1))
         ref += np.einsum("i,j,k->ijk", *phi)
-    # each weight is within ~1e-9 of exact at tol 1e-6 (previous test); a product of three
-    assert np.abs(grid - ref).max() < 1e-8 * ref.max()
+    # each weight is within tol/100 of exact (previous test); a product of three
+    assert np.abs(grid - ref).max() < max(tol / 30, 1e-12) * ref.max()
 
 
-def test_interpolation_is_the_adjoint_of_spreading(rng):
+@pytest.mark.parametrize(("tol", "big"), PIECES)
+def test_interpolation_is_the_adjoint_of_spreading(tol, big, rng):
     """sum_a (I f)_a = <f, S 1>: what makes the far-field velocity sum vanish exactly."""
-    n_grid, w, pad, m, g, start, weights = mesh_pieces(rng)
+    n_grid, w, pad, m, g, start, weights = mesh_pieces(rng, grid_for(tol, big), tol)
     padded = np.zeros((3, n_grid, n_grid, m))  # three spreading chunks
-    _spread(start, weights, n_grid, m, pad, padded.reshape(3, -1))
+    _spread(start, weights, n_grid, m, pad, w, padded.reshape(3, -1))
     grid = np.empty((n_grid,) * 3)
     _fold(padded, n_grid, pad, grid)
     f = rng.normal(size=(3, n_grid, n_grid, n_grid))
@@ -111,7 +124,7 @@ def test_interpolation_is_the_adjoint_of_spreading(rng):
     for d in range(3):
         _pad_field(f[d], d, pad, fields)
     u = np.empty((len(g), 3))
-    _interpolate(start, weights, n_grid, m, pad, fields.reshape(-1), u)
+    _interpolate(start, weights, n_grid, m, pad, w, fields.reshape(-1), u)
     lhs = u.sum(axis=0)
     rhs = np.einsum("dijk,ijk->d", f, grid)
     np.testing.assert_allclose(lhs, rhs, rtol=1e-12)

@@ -33,6 +33,7 @@ from numba import njit, prange
 
 from dipsim.cell_list import cell_sort
 from dipsim.ewald_kernels import fourier
+from dipsim.simd import axpy_rows, dot_rows
 from dipsim.threads import use_threads
 
 
@@ -92,11 +93,17 @@ def window_polynomials(w: int, beta: float) -> np.ndarray:
     return coef
 
 
+def padded_width(w: int) -> int:
+    """Window rows along axis 2 padded to whole 4-double vectors (`simd`): 4 ceil(w / 4)."""
+    return 4 * -(-w // 4)
+
+
 @njit(cache=True, parallel=True, nogil=True)
 def _window_weights(g, coef, start, weights):
     """For each particle a and axis d: start[a, d] = j = ceil(g[a, d] - w/2) and the window
     weights weights[a, d, k] = phi(j + k - g[a, d]), k < w (grid points j .. j + w - 1), by
-    Horner's rule in x = 2 delta - 1, delta = j - g[a, d] + w/2."""
+    Horner's rule in x = 2 delta - 1, delta = j - g[a, d] + w/2; zero for w <= k <
+    weights.shape[2] (the padding to whole vectors)."""
     w = coef.shape[1]
     top = coef.shape[0] - 1
     for a in prange(g.shape[0]):
@@ -110,45 +117,47 @@ def _window_weights(g, coef, start, weights):
             for i in range(top - 1, -1, -1):
                 for k in range(w):
                     out[k] = out[k] * x + coef[i, k]
+            out[w:] = 0.0
 
 
 @njit(cache=True, inline="always")
-def _row_offsets(start, a, n, m, pad, w, r0, r1):
-    """Flat offsets of the window's grid rows: axes 0 and 1 wrapped by index, axis 2 padded
-    (row length m, first grid point of the window at pad + start[a, 2])."""
-    for k in range(w):
-        r0[k] = ((start[a, 0] + k) % n) * n * m
-        r1[k] = ((start[a, 1] + k) % n) * m + pad + start[a, 2]
+def _window_rows(start, weights, a, n, m, pad, w, offsets, factors):
+    """The w^2 grid rows of particle a's window: flat offsets of their first points (axes 0
+    and 1 wrapped by index; axis 2 padded: rows of length m, the window from pad +
+    start[a, 2]) and the products of the axis-0 and axis-1 weights."""
+    for k0 in range(w):
+        i0 = start[a, 0] + k0
+        i0 = i0 - n if i0 >= n else (i0 + n if i0 < 0 else i0)  # start > -n, start + w < 2n
+        f0 = weights[a, 0, k0]
+        for k1 in range(w):
+            i1 = start[a, 1] + k1
+            i1 = i1 - n if i1 >= n else (i1 + n if i1 < 0 else i1)
+            offsets[k0 * w + k1] = (i0 * n + i1) * m + pad + start[a, 2]
+            factors[k0 * w + k1] = f0 * weights[a, 1, k1]
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def _spread(start, weights, n, m, pad, grids):
+def _spread(start, weights, n, m, pad, w, grids):
     """grids[c] (flat, rows of length m) = sum of phi phi phi over the particles of chunk c
-    (unit strengths). The chunks are fixed (not per thread), so the sum does not depend on the
-    number of threads; `_fold` adds them up in order."""
-    w = weights.shape[2]
+    (unit strengths; w the window width, weights padded with zeros to whole vectors along
+    axis 2). The chunks are fixed (not per thread), so the sum does not depend on the number
+    of threads; `_fold` adds them up in order."""
     n_chunks = grids.shape[0]
+    n_vec = weights.shape[2] // 4
     for c in prange(n_chunks):
         grid = grids[c]
         grid[:] = 0.0
-        r0 = np.empty(w, np.int64)
-        r1 = np.empty(w, np.int64)
+        offsets = np.empty(w * w, np.int64)
+        factors = np.empty(w * w)
         for a in range(c * start.shape[0] // n_chunks, (c + 1) * start.shape[0] // n_chunks):
-            _row_offsets(start, a, n, m, pad, w, r0, r1)
-            w2 = weights[a, 2]
-            for k0 in range(w):
-                f0 = weights[a, 0, k0]
-                for k1 in range(w):
-                    f = f0 * weights[a, 1, k1]
-                    row = grid[r0[k0] + r1[k1] : r0[k0] + r1[k1] + w]
-                    for k2 in range(w):
-                        row[k2] += f * w2[k2]
+            _window_rows(start, weights, a, n, m, pad, w, offsets, factors)
+            axpy_rows(grid, offsets, factors, weights[a, 2], n_vec)
 
 
 @njit(cache=True, parallel=True, nogil=True)
 def _fold(grids, n, pad, out):
-    """out[..., j] = sum over chunks (in order) of the padded entries at j, j + n, j - n."""
-    m = grids.shape[3]
+    """out[..., j] = sum over chunks (in order) of the padded entries at j, j + n, j - n
+    (entries from pad + n + pad on are never reached by a window)."""
     for i0 in prange(n):
         for i1 in range(n):
             o = out[i0, i1]
@@ -159,15 +168,14 @@ def _fold(grids, n, pad, out):
                     o[j] += g[pad + j]
                 for j in range(pad):
                     o[n - pad + j] += g[j]
-                for j in range(pad + n, m):
-                    o[j - pad - n] += g[j]
+                    o[j] += g[pad + n + j]
 
 
 @njit(cache=True, parallel=True, nogil=True)
 def _pad_field(f, d, pad, out):
-    """out[i0, i1, pad + j, d] = f[i0, i1, j mod n] over the padded range of j."""
+    """out[i0, i1, j, d] = f[i0, i1, (j - pad) mod n] over the padded rows (m - pad <= 2n)."""
     n = f.shape[0]
-    m = out.shape[2]
+    tail = out.shape[2] - pad - n
     for i0 in prange(n):
         for i1 in range(n):
             row = out[i0, i1]
@@ -176,45 +184,52 @@ def _pad_field(f, d, pad, out):
                 row[j, d] = src[n - pad + j]
             for j in range(n):
                 row[pad + j, d] = src[j]
-            for j in range(m - pad - n):
+            for j in range(min(tail, n)):
                 row[pad + n + j, d] = src[j]
+            for j in range(n, tail):
+                row[pad + n + j, d] = src[j - n]
+
+
+@njit(cache=True, inline="always")
+def _contract(fields, offsets, factors, sums, n_vec):
+    """`simd.dot_rows` with its literal vector count (3 components x padded width / 4)."""
+    if n_vec == 3:
+        dot_rows(fields, offsets, factors, sums, 3)
+    elif n_vec == 6:
+        dot_rows(fields, offsets, factors, sums, 6)
+    elif n_vec == 9:
+        dot_rows(fields, offsets, factors, sums, 9)
+    else:
+        dot_rows(fields, offsets, factors, sums, 12)
 
 
 @njit(cache=True, parallel=True, nogil=True, fastmath=True)
-def _interpolate(start, weights, n, m, pad, fields, out):
+def _interpolate(start, weights, n, m, pad, w, fields, out):
     """out[a, d] = sum over the window of phi phi phi fields[..., d]: the adjoint of `_spread`
-    (fields flat, rows of length m, the three components interleaved). fastmath lets LLVM
-    vectorize the row sums (1.5x); each particle's sum is one fixed sequence of operations,
+    (fields flat, rows of length m, the three components interleaved). Per particle the w^2
+    rows (all 3 W values, W the padded width) are summed with the axis-0/1 weights in vector
+    registers, then weighted along axis 2: one fixed sequence of operations per particle,
     whatever the number of threads."""
-    w = weights.shape[2]
     n_part = start.shape[0]
+    width = weights.shape[2]
     n_blocks = (n_part + 63) // 64
     for blk in prange(n_blocks):
-        r0 = np.empty(w, np.int64)
-        r1 = np.empty(w, np.int64)
+        offsets = np.empty(w * w, np.int64)
+        factors = np.empty(w * w)
+        sums = np.empty(3 * width)
         for a in range(64 * blk, min(64 * blk + 64, n_part)):
-            _row_offsets(start, a, n, m, pad, w, r0, r1)
+            _window_rows(start, weights, a, n, m, pad, w, offsets, factors)
+            for r in range(w * w):
+                offsets[r] *= 3
+            _contract(fields, offsets, factors, sums, 3 * width // 4)
             w2 = weights[a, 2]
             s0 = 0.0
             s1 = 0.0
             s2 = 0.0
-            for k0 in range(w):
-                f0 = weights[a, 0, k0]
-                for k1 in range(w):
-                    o = 3 * (r0[k0] + r1[k1])
-                    row = fields[o : o + 3 * w]
-                    t0 = 0.0
-                    t1 = 0.0
-                    t2 = 0.0
-                    for k2 in range(w):
-                        c = w2[k2]
-                        t0 += c * row[3 * k2]
-                        t1 += c * row[3 * k2 + 1]
-                        t2 += c * row[3 * k2 + 2]
-                    f = f0 * weights[a, 1, k1]
-                    s0 += f * t0
-                    s1 += f * t1
-                    s2 += f * t2
+            for k2 in range(w):
+                s0 += w2[k2] * sums[3 * k2]
+                s1 += w2[k2] * sums[3 * k2 + 1]
+                s2 += w2[k2] * sums[3 * k2 + 2]
             out[a, 0] = s0
             out[a, 1] = s1
             out[a, 2] = s2
@@ -272,16 +287,16 @@ class FourierMesh:
         xs, order, _ = cell_sort(np.asarray(x, dtype=np.float64), self.L, max(1, n // w))
         g = xs * (n / self.L)
         start = np.empty((g.shape[0], 3), np.int64)
-        weights = np.empty((g.shape[0], 3, w))
+        weights = np.empty((g.shape[0], 3, padded_width(w)))
         _window_weights(g, self._coef, start, weights)
-        _spread(start, weights, n, m, pad, self._grids.reshape(SPREAD_CHUNKS, -1))
+        _spread(start, weights, n, m, pad, w, self._grids.reshape(SPREAD_CHUNKS, -1))
         _fold(self._grids, n, pad, self._folded)
         spectrum = scipy.fft.rfftn(self._folded, workers=self._fft_workers)
         for d, mult in enumerate(self._mult):
             field = scipy.fft.irfftn(spectrum * mult, s=(n, n, n), workers=self._fft_workers)
             _pad_field(field, d, pad, self._fields)
         u = np.empty((g.shape[0], 3))
-        _interpolate(start, weights, n, m, pad, self._fields.reshape(-1), u)
+        _interpolate(start, weights, n, m, pad, w, self._fields.reshape(-1), u)
         out = np.empty_like(u)
         out[order] = u
         return out
