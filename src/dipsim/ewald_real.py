@@ -27,19 +27,21 @@ with K_xi the real-space kernel of `ewald_kernels` (`pair_velocity`, the erfc fo
 The result depends on x alone (no state is kept between calls), bitwise for a given machine and
 build: the sort, the run order and the loop order are fixed by x. The particles are split into
 BLOCKS fixed row blocks with their own accumulators, added in order, whatever the number of
-threads that share them: the result does not depend on nthreads either.
+threads that share them and whichever thread runs which block: the result does not depend on
+nthreads either.
 """
 
 from __future__ import annotations
 
 import math
+import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from dipsim.cell_list import cell_sort, check_box, check_positions
 from dipsim.errors import InputError
-from dipsim.threads import use_threads
 
 # Reassociation (vectorized reductions) and contraction (FMA), no assumptions about NaN/inf.
 _FAST = {"reassoc", "contract", "arcp", "nsz", "nnan"}
@@ -261,37 +263,47 @@ def _rows(x0, x1, x2, start, m, stencil, max_runs, a_lo, a_hi, L, rc2, xi, q, c,
         c1 += 1
 
 
-@njit(cache=True, parallel=True, nogil=True, fastmath=_FAST, error_model="numpy")
-def _sum_blocks(x0, x1, x2, start, m, stencil, max_runs, bounds, L, rc2, xi, q, c):
-    """The whole half-stencil sum, (u0, u1, u2) in sorted order, in row blocks
-    bounds[t] .. bounds[t + 1] (numba prange), each with its own accumulator; the blocks are
-    added in order (deterministic for a given block count)."""
-    n = x0.shape[0]
-    blocks = bounds.shape[0] - 1
-    u = np.zeros((blocks, 3, n))
-    for t in prange(blocks):
-        a_lo, a_hi = bounds[t], bounds[t + 1]
-        _rows(x0, x1, x2, start, m, stencil, max_runs, a_lo, a_hi, L, rc2, xi, q, c,
-              u[t, 0], u[t, 1], u[t, 2])  # fmt: skip
-    total = u[0].copy()
-    for t in range(1, blocks):
-        total += u[t]
-    return total[0], total[1], total[2]
+@njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy")
+def _sum_block(x0, x1, x2, start, m, stencil, max_runs, a_lo, a_hi, L, rc2, xi, q, c, u):
+    """The half-stencil pairs of rows a_lo <= a < a_hi, into u (3, n) (sorted order; zeroed
+    first). Releases the GIL: several threads may run blocks at once."""
+    u[:] = 0.0
+    _rows(x0, x1, x2, start, m, stencil, max_runs, a_lo, a_hi, L, rc2, xi, q, c,
+          u[0], u[1], u[2])  # fmt: skip
 
 
-# Row blocks of the sum: fixed, so that up to this many threads share the work and the result
-# does not depend on their number.
-BLOCKS = 4
+# Row blocks of the sum: fixed, so that any number of threads can share them and the result
+# does not depend on that number. Threads take them in order as they come free, so their
+# sizes shrink geometrically (each _BLOCK_RATIO of the one before, the last ~1.3 % of the
+# work): the threads then finish within a small block of each other (N = 1000, two threads,
+# one of them running the mesh first: 0.26 ms idle at the end with 16 equal blocks, 0.05 ms
+# with these; 2 % faster in all, within this VM's noise). Memory: BLOCKS x 24 bytes per
+# particle of accumulators.
+BLOCKS = 16
+_BLOCK_RATIO = 0.85
 
 
 def row_blocks(n: int, m: int, blocks: int = BLOCKS) -> np.ndarray:
-    """Row bounds (blocks + 1,) for equal work: equal rows with cells; with the all-pairs
-    loop (m = 0) row a has n - a - 1 pairs, so the bounds sit at n (1 - sqrt(1 - t/T))."""
-    t = np.arange(blocks + 1) / blocks
-    frac = t if m else 1.0 - np.sqrt(1.0 - t)
-    bounds = np.rint(frac * n).astype(np.int64)
+    """Row bounds (blocks + 1,): block t gets the share r^t (1 - r) / (1 - r^T) of the work,
+    r = _BLOCK_RATIO. Work per row: equal with cells; with the all-pairs loop (m = 0) row a
+    has n - a - 1 pairs, so a work fraction F sits at row n (1 - sqrt(1 - F))."""
+    r = _BLOCK_RATIO
+    frac = (1.0 - r ** np.arange(blocks + 1)) / (1.0 - r**blocks)
+    rows = frac if m else 1.0 - np.sqrt(np.maximum(1.0 - frac, 0.0))
+    bounds = np.rint(rows * n).astype(np.int64)
     bounds[-1] = n
     return bounds
+
+
+@njit(cache=True)
+def _add_blocks(u, order, out):
+    """out[order[i], d] = sum over blocks t (in order) of u[t, d, i]."""
+    for i in range(u.shape[2]):
+        for d in range(3):
+            s = u[0, d, i]
+            for t in range(1, u.shape[0]):
+                s += u[t, d, i]
+            out[order[i], d] = s
 
 
 def half_stencil(m: int, L: float, r_cut: float) -> np.ndarray:
@@ -353,9 +365,10 @@ class RealSpaceSum:
     and c (lambda^4), see `ewald_kernels`. `evaluate(x)` takes positions (N, 3) anywhere
     (wrapped into [0, L)) and returns the velocities (N, 3) in the caller's order. tol is
     accepted for the interface (the kernel is accurate to ~1e-13 relative at any tol).
-    nthreads: threads sharing the BLOCKS row blocks (numba prange; the result is bitwise the
-    same for any nthreads). cells overrides the cost model
-    (cells per side, 0 = all pairs).
+    nthreads: threads sharing the BLOCKS row blocks (the caller's and nthreads - 1 pool
+    threads; the result is bitwise the same for any nthreads). `start(x)` hands out the blocks
+    of one evaluation to threads the caller manages (`far_field.FarFieldPlan`). cells
+    overrides the cost model (cells per side, 0 = all pairs).
     """
 
     def __init__(
@@ -386,19 +399,61 @@ class RealSpaceSum:
         self._stencil = half_stencil(self.m, self.L, r_cut) if self.m else np.zeros((0, 4), int)
         self._max_runs = max_runs(self.m, self._stencil)
         self._bounds = row_blocks(self.n, self.m)
+        self._pool = None  # made on the first evaluation with nthreads > 1
 
-    def evaluate(self, x) -> np.ndarray:
-        """Real-space velocities (N, 3) at positions x (N, 3)."""
+    def start(self, x) -> RealSpaceWork:
+        """One evaluation at positions x (N, 3), to be run by `RealSpaceWork.drain` on any
+        threads."""
         x = check_positions(x)
         if x.shape[0] != self.n:
             raise InputError(f"x: plan made for {self.n} particles, got {x.shape[0]}")
-        rc2 = self.r_cut * self.r_cut
-        xs, order, start = cell_sort(x, self.L, max(self.m, 1))
-        x0, x1, x2 = (np.ascontiguousarray(xs[:, d]) for d in range(3))
-        args = (self.L, rc2, self.xi, self.q, self.c)
-        layout = (start, self.m, self._stencil, self._max_runs)
-        use_threads(self.nthreads)
-        u = _sum_blocks(x0, x1, x2, *layout, self._bounds, *args)
-        out = np.empty((self.n, 3))
-        out[order] = np.stack(u, axis=1)
+        return RealSpaceWork(self, x)
+
+    def evaluate(self, x) -> np.ndarray:
+        """Real-space velocities (N, 3) at positions x (N, 3)."""
+        work = self.start(x)
+        if self.nthreads == 1:
+            work.drain()
+            return work.result()
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(self.nthreads - 1)
+        helpers = [self._pool.submit(work.drain) for _ in range(self.nthreads - 1)]
+        work.drain()
+        for h in helpers:
+            h.result()
+        return work.result()
+
+
+class RealSpaceWork:
+    """The real-space sum at one set of positions, split into the plan's BLOCKS fixed row
+    blocks: `drain()` runs blocks not yet taken until none is left (call it from as many
+    threads as there are; each block is run once), `result()` adds the blocks' accumulators
+    in block order, so the velocities do not depend on which thread ran which block."""
+
+    def __init__(self, plan: RealSpaceSum, x: np.ndarray):
+        self._plan = plan
+        xs, self._order, start = cell_sort(x, plan.L, max(plan.m, 1))
+        coords = tuple(np.ascontiguousarray(xs[:, d]) for d in range(3))
+        layout = (start, plan.m, plan._stencil, plan._max_runs)
+        self._args = (coords, layout)
+        self._u = np.empty((len(plan._bounds) - 1, 3, plan.n))
+        self._lock = threading.Lock()
+        self._next = 0
+
+    def drain(self) -> None:
+        p = self._plan
+        (x0, x1, x2), layout = self._args
+        rc2 = p.r_cut * p.r_cut
+        while True:
+            with self._lock:
+                t, self._next = self._next, self._next + 1
+            if t >= self._u.shape[0]:
+                return
+            lo, hi = p._bounds[t], p._bounds[t + 1]
+            _sum_block(x0, x1, x2, *layout, lo, hi, p.L, rc2, p.xi, p.q, p.c, self._u[t])
+
+    def result(self) -> np.ndarray:
+        """Velocities (N, 3) in the caller's order (after every block has run)."""
+        out = np.empty((self._plan.n, 3))
+        _add_blocks(self._u, self._order, out)
         return out

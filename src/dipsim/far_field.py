@@ -123,8 +123,8 @@ class FarFieldPlan:
     Fourier one; r_cut from a cost model of the two parts over the possible grid sizes
     (`_balanced_cut`), between 4 mean spacings and L/2. The mesh (`mesh`, a
     `particle_mesh.FourierMesh`) is made once. r_cut overrides the cut-off; nthreads: threads
-    (with two or more, real space and mesh run concurrently on half each; the velocities are
-    bitwise the same for any number).
+    (with two or more, the real-space row blocks are shared out while the mesh runs, see
+    `evaluate`; the velocities are bitwise the same for any number).
     """
 
     def __init__(
@@ -155,23 +155,26 @@ class FarFieldPlan:
         if int(nthreads) < 1:
             raise InputError(f"nthreads: must be a positive integer, got {nthreads}")
         self.nthreads = int(nthreads)
-        # with several threads the two parts run side by side, each on half of them: the
-        # mesh's FFTs are serial on small grids and would leave cores idle (N = 1000, phi 0.5,
-        # two threads: 5.2-6.3 ms side by side, 6.2-7.3 ms one after the other)
-        real_threads = max(1, self.nthreads // 2)
-        mesh_threads = max(1, self.nthreads - real_threads)
-        self._pool = ThreadPoolExecutor(1) if self.nthreads > 1 else None
+        # with T threads: the mesh on the calling thread (its numba kernels and FFTs on
+        # T - T // 2 threads: its FFTs are serial on small grids) while T // 2 pool threads run
+        # real-space row blocks; the calling thread joins them when the mesh is done (N = 1000,
+        # phi 0.5, two threads: see docs/benchmarks.md)
+        self._helpers = self.nthreads // 2
+        self._pool = ThreadPoolExecutor(self._helpers) if self._helpers else None
         args = (self.L, self.r_cut, self.xi, self.q, self.c)
-        self._real = RealSpaceSum(self.n, *args, self.tol, nthreads=real_threads)
+        self._real = RealSpaceSum(self.n, *args, self.tol)
+        mesh_threads = self.nthreads - self._helpers
         self.mesh = FourierMesh(self.L, self.xi, self.q, self.c, m_max, self.tol, mesh_threads)
 
     def evaluate(self, x) -> np.ndarray:
         """Far-field velocities (N, 3) at positions x (N, 3) (any real values: wrapped)."""
-        if self._pool is None:
-            return self.real_part(x) + self.fourier_part(x)
-        real = self._pool.submit(self.real_part, x)  # numba kernels release the GIL
-        fourier = self.fourier_part(x)
-        return real.result() + fourier
+        work = self._real.start(x)
+        helpers = [self._pool.submit(work.drain) for _ in range(self._helpers)]
+        fourier = self.fourier_part(x)  # numba kernels release the GIL
+        work.drain()
+        for h in helpers:
+            h.result()
+        return work.result() + fourier
 
     def real_part(self, x) -> np.ndarray:
         """Real-space sum alone (N, 3) (`ewald_real.RealSpaceSum`)."""
@@ -198,7 +201,8 @@ def _balanced_cut(n: int, L: float, s_real: float, s_fourier: float, tol: float,
     The mesh cost depends on r_cut only through the grid size P = fft_size(2 m_max + 2),
     m_max = ceil(xi s_f L / pi), xi = s_real / r_cut, so each candidate grid is taken with the
     smallest r_cut that keeps it; the real-space cost grows as r_cut^3. One thread: the two
-    costs add; with more, the parts run side by side and the larger one counts. Measured at
+    costs add; with more, the real-space blocks fill the time around the mesh, so the cost is
+    the larger of the mesh and half the sum. Measured at
     N = 10^3, phi 0.5, tol 1e-6, two threads: the chosen 9.34 (grid 32) took 4.9 ms, against
     5.9 ms at 8.23 (grid 36) and 6.4 ms at L/2 (grid 30); one thread: 9.7 ms at the chosen
     8.23, 9.6 at 9.34, 10.0 at L/2."""
@@ -219,7 +223,8 @@ def _balanced_cut(n: int, L: float, s_real: float, s_fourier: float, tol: float,
         all_pairs = choose_cells(n, L, r_cut) == 0
         real = (_PAIR_COST_ALL if all_pairs else _PAIR_COST_CELLS) * pairs
         mesh = mesh_window + _GRID_COST * grid**3 * math.log2(grid**3)
-        cost = real + mesh if nthreads == 1 else max(real, mesh)
+        # two threads: one runs the mesh, then joins the other in the real-space blocks
+        cost = real + mesh if nthreads == 1 else max(mesh, 0.5 * (real + mesh))
         best = min(best, (cost, r_cut))
         if r_cut <= low:
             return best[1]
