@@ -13,7 +13,13 @@ from numba import njit
 
 from dipsim.errors import InputError
 from dipsim.ewald_kernels import pair_velocity, real_space
-from dipsim.ewald_real import RealSpaceSum, choose_cells, exp_neg, fast_pair_velocity
+from dipsim.ewald_real import (
+    RealSpaceSum,
+    choose_cells,
+    exp_neg,
+    fast_pair_velocity,
+    kernel_coefficients,
+)
 from dipsim.far_field import strengths
 
 
@@ -42,51 +48,64 @@ def brute_force(x, L, r_cut, xi, q, c):
 
 
 @njit
-def _fast_kernel(dx, xi, q, c, out):
+def _fast_kernel(dx, xi, q, c, coef, out):
     for p in range(dx.shape[0]):
         d0, d1, d2 = dx[p, 0], dx[p, 1], dx[p, 2]
         out[p, 0], out[p, 1], out[p, 2] = fast_pair_velocity(
-            d0, d1, d2, d0 * d0 + d1 * d1 + d2 * d2, xi, q, c
+            d0, d1, d2, d0 * d0 + d1 * d1 + d2 * d2, xi, q, c, coef
         )
 
 
 @njit
-def _exp_neg(u, out):
+def _exp_neg(u, coef, out):
     for p in range(u.shape[0]):
-        out[p] = exp_neg(u[p])
+        out[p] = exp_neg(u[p], coef)
+
+
+# (tol, bound): the kernel polynomials kernel_coefficients(tol) picks, and their error bound
+# (relative; measured 7e-14 and 6e-11 for exp, 1.5e-13 and ~1e-10 for the kernel); the far
+# field needs tol/100 at most: 1e-9 at the smallest tol of the short pair
+KERNELS = [(1e-8, 2e-13), (1e-7, 2e-10)]
 
 
 def box(n, phi):
     return (n * 4.0 / 3.0 * np.pi / phi) ** (1.0 / 3.0)
 
 
-def test_exp_neg_matches_math_exp():
-    """exp(-u) to 2e-13 relative up to u = 50 (the degree-12 fit of exp(-u/64), 2e-15, raised to
-    the 64th power), absolute 1e-27 up to 64 (beyond any cut-off)."""
+def test_the_short_kernel_is_used_from_tol_1e_7():
+    assert len(kernel_coefficients(1e-6)[0]) == len(kernel_coefficients(1e-7)[1]) == 10
+    assert len(kernel_coefficients(9e-8)[0]) == len(kernel_coefficients(None)[1]) == 13
+
+
+@pytest.mark.parametrize(("tol", "bound"), KERNELS)
+def test_exp_neg_matches_math_exp(tol, bound):
+    """exp(-u) to `bound` relative up to u = 50 (the fit of exp(-u/64) raised to the 64th
+    power), absolute 1e-27 up to 64 (beyond any cut-off)."""
     u = np.linspace(0.0, 64.0, 20001)
     got = np.empty_like(u)
-    _exp_neg(u, got)
+    _exp_neg(u, kernel_coefficients(tol)[1], got)
     want = np.exp(-u)
-    assert np.all(np.abs(got - want)[u <= 50] <= 2e-13 * want[u <= 50])
-    assert np.all(np.abs(got - want) <= 1e-27 + 2e-13 * want)
+    assert np.all(np.abs(got - want)[u <= 50] <= bound * want[u <= 50])
+    assert np.all(np.abs(got - want) <= 1e-27 + bound * want)
 
 
+@pytest.mark.parametrize(("tol", "bound"), KERNELS)
 @pytest.mark.parametrize("xi", [0.05, 0.5, 1.3, 3.0])
-def test_fast_kernel_matches_erfc_kernel(xi, rng):
+def test_fast_kernel_matches_erfc_kernel(xi, tol, bound, rng):
     """fast_pair_velocity vs pair_velocity (math.erfc) from r = 0.1 to 6/xi (xi r up to 6,
-    beyond every cut-off in use): within 5e-13 of the free-space kernel size (at least its
-    value at contact, r = 2, the velocity scale). Seen: 2e-14 .. 1.5e-13 (the erfc and gauss
-    terms partly cancel near xi r ~ 2); the far field needs tol/100 >= 1e-12 at most."""
+    beyond every cut-off in use): within 2.5 `bound` of the free-space kernel size (at least
+    its value at contact, r = 2, the velocity scale). Seen with degree 12: 2e-14 .. 1.5e-13
+    (the erfc and gauss terms partly cancel near xi r ~ 2)."""
     q, c = strengths("dip")
     d = rng.normal(size=(20000, 3))
     d *= (rng.uniform(0.1, 6.0 / xi, len(d)) / np.linalg.norm(d, axis=1))[:, None]
     got = np.empty_like(d)
-    _fast_kernel(d, xi, q, c, got)
+    _fast_kernel(d, xi, q, c, kernel_coefficients(tol), got)
     scale = np.abs(real_space(np.array([[0.0, 0.0, 2.0]]), 0.0, q, c)).max()
     err = np.abs(got - real_space(d, xi, q, c)).max(axis=1)
     # relative to the local kernel size below contact (it grows as r^-2 there)
     local = np.maximum(scale, np.abs(real_space(d, 0.0, q, c)).max(axis=1))
-    assert np.all(err < 5e-13 * local)
+    assert np.all(err < 2.5 * bound * local)
 
 
 CASES = [

@@ -7,7 +7,8 @@ with K_xi the real-space kernel of `ewald_kernels` (`pair_velocity`, the erfc fo
 
 - Kernel without tables or library calls, so that LLVM vectorizes it (4 doubles per AVX2
   instruction): exp(-x^2) from a degree-12 polynomial for exp(-x^2/64) squared six times;
-  erfc(x) = exp(-x^2) erfcx(x), erfcx(x) (K + x) a degree-12 polynomial in z = (K - x)/(K + x),
+  erfc(x) = exp(-x^2) erfcx(x), erfcx(x) (K + x) a degree-12 polynomial in z = (K - x)/(K + x)
+  (degree 9 for both where tol >= 1e-7: `kernel_coefficients`),
   K = 4 (the rational variable of Weideman, SIAM J. Numer. Anal. 31, 1497 (1994)), fitted on
   0 <= x <= 8 (erfc to 7e-15 absolute, exp to 2e-13 relative; tests/test_ewald_real.py checks
   both against math).
@@ -50,10 +51,11 @@ _SQRT_PI = math.sqrt(math.pi)
 _ERFCX_K = 4.0
 _X_MAX = 8.0  # the fit range of erfcx; beyond it exp(-x^2) < 1e-27
 # erfcx(x) (K + x) = sum_k a_k z^k, z = (K - x)/(K + x), 0 <= x <= 8, highest degree first:
-# least squares in Chebyshev polynomials of z (80001 points, degree 12) weighted by
-# exp(-x^2)/(K + x) against scipy.special.erfcx, converted to monomials; the resulting erfc
-# has absolute error 7e-15 (relative 1e-13 for x < 2), below float64 round-off of the sums.
-_ERFCX = (
+# least squares in Chebyshev polynomials of z (80001 points) weighted by exp(-x^2)/(K + x)
+# against scipy.special.erfcx, converted to monomials. Degree 12: erfc to 7e-15 absolute
+# (relative 1e-13 for x < 2), below float64 round-off of the sums; degree 9: 4e-12 absolute
+# (1.1e-10 relative for x < 2).
+_ERFCX_12 = (
     5.812669238192819e-05,
     -0.00014125706147155245,
     -0.0009113444887309077,
@@ -68,9 +70,22 @@ _ERFCX = (
     0.9765489878394991,
     1.0959956515875129,
 )
-# exp(-y) on 0 <= y <= 1: Chebyshev least squares (degree 12, relative error 2e-15),
-# monomial coefficients, highest degree first.
-_EXP = (
+_ERFCX_9 = (
+    -0.004264454212710103,
+    0.018804548235645837,
+    0.006542440508887202,
+    0.09633814551765812,
+    0.16041387304206287,
+    0.337194692633639,
+    0.5388591845904508,
+    0.7736118942744182,
+    0.9765016067166303,
+    1.0959980687096829,
+)
+# exp(-y) on 0 <= y <= 1: Chebyshev least squares, monomial coefficients, highest degree
+# first. Degree 12: relative error 2e-15 (7e-14 for exp(-u) = exp(-u/64)^64 up to u = 50);
+# degree 9: 6e-11 for exp(-u).
+_EXP_12 = (
     1.6311514970734432e-09,
     -2.4698913010548026e-08,
     2.7574431097804276e-07,
@@ -85,29 +100,45 @@ _EXP = (
     -0.9999999999999697,
     0.9999999999999998,
 )
+_EXP_9 = (
+    -1.6815620795781333e-06,
+    2.2709227752646033e-05,
+    -0.00019604380211739154,
+    0.0013872283464179296,
+    -0.008332599789456857,
+    0.04166646561593643,
+    -0.16666663418019997,
+    0.4999999972128333,
+    -0.9999999998976183,
+    0.9999999999990792,
+)
+# tol at and above which the degree-9 pair (kernel error ~1e-10 of the local free-space
+# kernel) is used: 1e-10 <= tol/100 with a factor 10 to spare. ~8 % faster per pair.
+_SHORT_KERNEL_TOL = 1e-7
+
+
+def kernel_coefficients(tol=None) -> tuple[tuple, tuple]:
+    """(erfcx, exp) polynomial coefficients for a far-field accuracy tol: degree 9 for
+    tol >= 1e-7, degree 12 (float64 round-off) for smaller tol or None."""
+    if tol is not None and tol >= _SHORT_KERNEL_TOL:
+        return _ERFCX_9, _EXP_9
+    return _ERFCX_12, _EXP_12
 
 
 @njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
-def _poly12(z, a):
-    """sum_k a[12 - k] z^k (a highest degree first), Horner with constant indices (unrolled)."""
-    p = a[0] * z + a[1]
-    p = p * z + a[2]
-    p = p * z + a[3]
-    p = p * z + a[4]
-    p = p * z + a[5]
-    p = p * z + a[6]
-    p = p * z + a[7]
-    p = p * z + a[8]
-    p = p * z + a[9]
-    p = p * z + a[10]
-    p = p * z + a[11]
-    return p * z + a[12]
+def _horner(z, a):
+    """sum_k a[n - k] z^k (a highest degree first; a tuple, so the loop unrolls)."""
+    p = a[0]
+    for k in range(1, len(a)):
+        p = p * z + a[k]
+    return p
 
 
 @njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
-def exp_neg(u):
-    """exp(-u) for 0 <= u <= 64 (relative error ~1e-13 up to u = 50): exp(-u/64)^64."""
-    p = _poly12(u * (1.0 / 64.0), _EXP)
+def exp_neg(u, coef):
+    """exp(-u) for 0 <= u <= 64: exp(-u/64)^64, exp(-u/64) from `coef` (_EXP_12: relative
+    error ~1e-13 up to u = 50)."""
+    p = _horner(u * (1.0 / 64.0), coef)
     p = p * p
     p = p * p
     p = p * p
@@ -117,10 +148,11 @@ def exp_neg(u):
 
 
 @njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
-def fast_pair_velocity(d0, d1, d2, r2, xi, q, c):
+def fast_pair_velocity(d0, d1, d2, r2, xi, q, c, coef):
     """`ewald_kernels.pair_velocity` at separation d, r2 = |d|^2 > 0, with the erfc and exp of
-    this module (vectorizable). The radial functions of `radial_functions`, expanded as
-    erfc(xi r) (free-space part) + xi exp(-xi^2 r^2)/(sqrt(pi) r^2) (polynomial in r^2, 1/r^2):
+    this module (vectorizable; coef = `kernel_coefficients(tol)`). The radial functions of
+    `radial_functions`, expanded as erfc(xi r) (free-space part) + xi exp(-xi^2 r^2)/(sqrt(pi)
+    r^2) (polynomial in r^2, 1/r^2):
         F1 = E (q/r^3 + 3c/r^5) + G (2q + 4c xi^2 - 4q xi^2 r^2 + 6c/r^2)
         F2 = -E (3q/r^5 + 15c/r^7) + G (-4q xi^2 - 8c xi^4 + 8q xi^4 r^2
                                         - (6q + 20c xi^2)/r^2 - 30c/r^4)
@@ -132,8 +164,8 @@ def fast_pair_velocity(d0, d1, d2, r2, xi, q, c):
     w = 1.0 / (r2 * kx)
     ir2 = w * kx
     t = w * r2  # 1 / (K + x)
-    e = exp_neg(min(xr * xr, 64.0))
-    big_e = e * t * _poly12((_ERFCX_K - xc) * t, _ERFCX)  # erfc(xi r)
+    e = exp_neg(min(xr * xr, 64.0), coef[1])
+    big_e = e * t * _horner((_ERFCX_K - xc) * t, coef[0])  # erfc(xi r)
     g = e * (xi / _SQRT_PI) * ir2
     ir3 = r * ir2 * ir2
     ir5 = ir3 * ir2
@@ -181,11 +213,11 @@ def _collect(xa0, xa1, xa2, x0, x1, x2, b0, b1, L, min_image, rc2, k, bi, bd0, b
 
 
 @njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
-def _flush(a, k, xi, q, c, bi, bd0, bd1, bd2, br2, v0, v1, v2, u0, u1, u2):
+def _flush(a, k, xi, q, c, coef, bi, bd0, bd1, bd2, br2, v0, v1, v2, u0, u1, u2):
     """Evaluate the k buffered pairs of particle a (vectorized loop), add them to u_a and
     subtract each from its u_b."""
     for j in range(k):
-        v0[j], v1[j], v2[j] = fast_pair_velocity(bd0[j], bd1[j], bd2[j], br2[j], xi, q, c)
+        v0[j], v1[j], v2[j] = fast_pair_velocity(bd0[j], bd1[j], bd2[j], br2[j], xi, q, c, coef)
     s0 = 0.0
     s1 = 0.0
     s2 = 0.0
@@ -231,7 +263,8 @@ def _runs(cell, m, L, stencil, run_lo, run_hi, run_shift, run_self):
 
 
 @njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
-def _rows(x0, x1, x2, start, m, stencil, max_runs, a_lo, a_hi, L, rc2, xi, q, c, u0, u1, u2):
+def _rows(x0, x1, x2, start, m, stencil, max_runs, a_lo, a_hi, L, rc2, xi, q, c, coef, u0, u1,
+          u2):  # fmt: skip
     """Pairs (a, b) of the half stencil for a_lo <= a < a_hi (b over all particles), added to
     u0, u1, u2 (sorted order): per cell its runs, per particle a the pairs of every run (or,
     m = 0, the minimum-image loop over b > a), collected, then evaluated."""
@@ -259,16 +292,16 @@ def _rows(x0, x1, x2, start, m, stencil, max_runs, a_lo, a_hi, L, rc2, xi, q, c,
                 xa2 = x2[a] - run_shift[g, 2]
                 k = _collect(xa0, xa1, xa2, x0, x1, x2, b0, b1, L, False, rc2, k,
                              bi, bd0, bd1, bd2, br2)  # fmt: skip
-            _flush(a, k, xi, q, c, bi, bd0, bd1, bd2, br2, v0, v1, v2, u0, u1, u2)
+            _flush(a, k, xi, q, c, coef, bi, bd0, bd1, bd2, br2, v0, v1, v2, u0, u1, u2)
         c1 += 1
 
 
 @njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy")
-def _sum_block(x0, x1, x2, start, m, stencil, max_runs, a_lo, a_hi, L, rc2, xi, q, c, u):
+def _sum_block(x0, x1, x2, start, m, stencil, max_runs, a_lo, a_hi, L, rc2, xi, q, c, coef, u):
     """The half-stencil pairs of rows a_lo <= a < a_hi, into u (3, n) (sorted order; zeroed
     first). Releases the GIL: several threads may run blocks at once."""
     u[:] = 0.0
-    _rows(x0, x1, x2, start, m, stencil, max_runs, a_lo, a_hi, L, rc2, xi, q, c,
+    _rows(x0, x1, x2, start, m, stencil, max_runs, a_lo, a_hi, L, rc2, xi, q, c, coef,
           u[0], u[1], u[2])  # fmt: skip
 
 
@@ -363,8 +396,9 @@ class RealSpaceSum:
 
     Pairs closer than r_cut (0 < r_cut <= L/2), splitting parameter xi, strengths q (lambda^2)
     and c (lambda^4), see `ewald_kernels`. `evaluate(x)` takes positions (N, 3) anywhere
-    (wrapped into [0, L)) and returns the velocities (N, 3) in the caller's order. tol is
-    accepted for the interface (the kernel is accurate to ~1e-13 relative at any tol).
+    (wrapped into [0, L)) and returns the velocities (N, 3) in the caller's order. tol sets
+    the kernel's polynomials (`kernel_coefficients`: ~1e-10 of the local free-space kernel for
+    tol >= 1e-7, ~1e-13 otherwise and for tol None).
     nthreads: threads sharing the BLOCKS row blocks (the caller's and nthreads - 1 pool
     threads; the result is bitwise the same for any nthreads). `start(x)` hands out the blocks
     of one evaluation to threads the caller manages (`far_field.FarFieldPlan`). cells
@@ -395,6 +429,7 @@ class RealSpaceSum:
         if self.nthreads < 1:
             raise InputError(f"nthreads: must be >= 1, got {nthreads}")
         self.r_cut, self.xi, self.q, self.c = r_cut, float(xi), float(q), float(c)
+        self._coef = kernel_coefficients(tol)
         self.m = choose_cells(self.n, self.L, r_cut) if cells is None else int(cells)
         self._stencil = half_stencil(self.m, self.L, r_cut) if self.m else np.zeros((0, 4), int)
         self._max_runs = max_runs(self.m, self._stencil)
@@ -450,7 +485,7 @@ class RealSpaceWork:
             if t >= self._u.shape[0]:
                 return
             lo, hi = p._bounds[t], p._bounds[t + 1]
-            _sum_block(x0, x1, x2, *layout, lo, hi, p.L, rc2, p.xi, p.q, p.c, self._u[t])
+            _sum_block(x0, x1, x2, *layout, lo, hi, p.L, rc2, p.xi, p.q, p.c, p._coef, self._u[t])
 
     def result(self) -> np.ndarray:
         """Velocities (N, 3) in the caller's order (after every block has run)."""
