@@ -12,7 +12,7 @@ from dipsim.particle_mesh import (
     FourierMesh,
     _fold,
     _interpolate,
-    _pad_field,
+    _pad_fields,
     _spread,
     _window_weights,
     fft_size,
@@ -51,7 +51,7 @@ def test_window_polynomials_reproduce_the_window(tol):
     g = np.stack([0.5 * w - delta] * 3, axis=1) + 5.0  # j = ceil(g - w/2) = 5 (delta > 0)
     start = np.empty((len(g), 3), np.int64)
     weights = np.empty((len(g), 3, w))
-    _window_weights(g, window_polynomials(w, beta), start, weights)
+    _window_weights(g, window_polynomials(w, beta), w, start, weights)
     exact = es(start[:, :1] + np.arange(w)[None, :] - g[:, :1], w, beta)
     assert np.abs(weights[:, 0] - exact).max() < max(tol / 100, 1e-13)
     assert np.array_equal(start[:, 0], np.ceil(g[:, 0] - 0.5 * w).astype(np.int64))
@@ -74,8 +74,8 @@ def mesh_pieces(rng, n_grid=24, tol=1e-6, n=40):
     m = n_grid + 2 * pad + w
     g = rng.uniform(0, n_grid, (n, 3))
     start = np.empty((n, 3), np.int64)
-    weights = np.empty((n, 3, padded_width(w)))
-    _window_weights(g, window_polynomials(w, beta), start, weights)
+    weights = np.full((n, 3, padded_width(w)), np.nan)  # the padding must be set to zero
+    _window_weights(g, window_polynomials(w, beta, padded_width(w)), w, start, weights)
     return n_grid, w, pad, m, g, start, weights
 
 
@@ -121,8 +121,7 @@ def test_interpolation_is_the_adjoint_of_spreading(tol, big, rng):
     _fold(padded, n_grid, pad, grid)
     f = rng.normal(size=(3, n_grid, n_grid, n_grid))
     fields = np.empty((n_grid, n_grid, m, 3))
-    for d in range(3):
-        _pad_field(f[d], d, pad, fields)
+    _pad_fields(*f, pad, fields)
     u = np.empty((len(g), 3))
     _interpolate(start, weights, n_grid, m, pad, w, fields.reshape(-1), u)
     lhs = u.sum(axis=0)

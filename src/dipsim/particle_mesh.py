@@ -77,16 +77,17 @@ def window_transform(n: int, w: int, beta: float) -> np.ndarray:
     return np.cos(2.0 * np.pi * np.outer(m, z) / n) @ (0.5 * w * g * phi)
 
 
-def window_polynomials(w: int, beta: float) -> np.ndarray:
-    """coef (D + 1, w): phi(k + delta - w/2) = sum_i coef[i, k] x^i with x = 2 delta - 1, for
-    delta in [0, 1) and grid points k < w (Chebyshev interpolation of degree D = w + 6, the
-    piecewise-polynomial window evaluation of FINUFFT); max error within 1 % of tol (tested)."""
+def window_polynomials(w: int, beta: float, width: int | None = None) -> np.ndarray:
+    """coef (D + 1, width): phi(k + delta - w/2) = sum_i coef[i, k] x^i with x = 2 delta - 1,
+    for delta in [0, 1) and grid points k < w (Chebyshev interpolation of degree D = w + 6, the
+    piecewise-polynomial window evaluation of FINUFFT), zero columns for w <= k < width
+    (default w); max error within 1 % of tol (tested)."""
     degree = w + 6
     x = np.cos(np.pi * (np.arange(degree + 1) + 0.5) / (degree + 1))
     z = np.arange(w)[None, :] + 0.5 * (x[:, None] + 1.0) - 0.5 * w
     phi = np.exp(beta * (np.sqrt(np.maximum(1.0 - (2.0 * z / w) ** 2, 0.0)) - 1.0))
     cheb = np.polynomial.chebyshev.chebfit(x, phi, degree)
-    coef = np.zeros((degree + 1, w))
+    coef = np.zeros((degree + 1, w if width is None else width))
     for k in range(w):
         power = np.polynomial.chebyshev.cheb2poly(cheb[:, k])
         coef[: len(power), k] = power
@@ -99,25 +100,25 @@ def padded_width(w: int) -> int:
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def _window_weights(g, coef, start, weights):
+def _window_weights(g, coef, w, start, weights):
     """For each particle a and axis d: start[a, d] = j = ceil(g[a, d] - w/2) and the window
     weights weights[a, d, k] = phi(j + k - g[a, d]), k < w (grid points j .. j + w - 1), by
-    Horner's rule in x = 2 delta - 1, delta = j - g[a, d] + w/2; zero for w <= k <
-    weights.shape[2] (the padding to whole vectors)."""
-    w = coef.shape[1]
+    Horner's rule in x = 2 delta - 1, delta = j - g[a, d] + w/2. coef (D + 1, K) has a column
+    per weight, K = weights.shape[2] >= w (zero columns beyond w give zero weights: the padding
+    to whole vectors)."""
     top = coef.shape[0] - 1
+    width = coef.shape[1]
     for a in prange(g.shape[0]):
         for d in range(3):
             j = math.ceil(g[a, d] - 0.5 * w)
             start[a, d] = j
             x = 2.0 * (j - g[a, d] + 0.5 * w) - 1.0
             out = weights[a, d]
-            for k in range(w):
+            for k in range(width):
                 out[k] = coef[top, k]
             for i in range(top - 1, -1, -1):
-                for k in range(w):
+                for k in range(width):
                     out[k] = out[k] * x + coef[i, k]
-            out[w:] = 0.0
 
 
 @njit(cache=True, inline="always")
@@ -172,22 +173,21 @@ def _fold(grids, n, pad, out):
 
 
 @njit(cache=True, parallel=True, nogil=True)
-def _pad_field(f, d, pad, out):
-    """out[i0, i1, j, d] = f[i0, i1, (j - pad) mod n] over the padded rows (m - pad <= 2n)."""
-    n = f.shape[0]
-    tail = out.shape[2] - pad - n
+def _pad_fields(f0, f1, f2, pad, out):
+    """out[i0, i1, j] = (f0, f1, f2)[i0, i1, (j - pad) mod n] over the padded rows
+    (m - pad <= 2n): the three components interleaved."""
+    n = f0.shape[0]
+    m = out.shape[2]
     for i0 in prange(n):
         for i1 in range(n):
             row = out[i0, i1]
-            src = f[i0, i1]
-            for j in range(pad):
-                row[j, d] = src[n - pad + j]
-            for j in range(n):
-                row[pad + j, d] = src[j]
-            for j in range(min(tail, n)):
-                row[pad + n + j, d] = src[j]
-            for j in range(n, tail):
-                row[pad + n + j, d] = src[j - n]
+            a0, a1, a2 = f0[i0, i1], f1[i0, i1], f2[i0, i1]
+            for j in range(m):
+                k = j - pad
+                k = k + n if k < 0 else (k - n if k >= n else k)
+                row[j, 0] = a0[k]
+                row[j, 1] = a1[k]
+                row[j, 2] = a2[k]
 
 
 @njit(cache=True, inline="always")
@@ -275,7 +275,7 @@ class FourierMesh:
         self._grids = np.empty((SPREAD_CHUNKS, n, n, m))
         self._folded = np.empty((n, n, n))
         self._fields = np.empty((n, n, m, 3))
-        self._coef = window_polynomials(self.w, self.beta)
+        self._coef = window_polynomials(self.w, self.beta, padded_width(self.w))
 
     def evaluate(self, x) -> np.ndarray:
         """Fourier-part velocities (N, 3) at positions x (N, 3) (wrapped into [0, L)^3).
@@ -288,13 +288,15 @@ class FourierMesh:
         g = xs * (n / self.L)
         start = np.empty((g.shape[0], 3), np.int64)
         weights = np.empty((g.shape[0], 3, padded_width(w)))
-        _window_weights(g, self._coef, start, weights)
+        _window_weights(g, self._coef, w, start, weights)
         _spread(start, weights, n, m, pad, w, self._grids.reshape(SPREAD_CHUNKS, -1))
         _fold(self._grids, n, pad, self._folded)
         spectrum = scipy.fft.rfftn(self._folded, workers=self._fft_workers)
-        for d, mult in enumerate(self._mult):
-            field = scipy.fft.irfftn(spectrum * mult, s=(n, n, n), workers=self._fft_workers)
-            _pad_field(field, d, pad, self._fields)
+        fields = [
+            scipy.fft.irfftn(spectrum * mult, s=(n, n, n), workers=self._fft_workers)
+            for mult in self._mult
+        ]
+        _pad_fields(*fields, pad, self._fields)
         u = np.empty((g.shape[0], 3))
         _interpolate(start, weights, n, m, pad, w, self._fields.reshape(-1), u)
         out = np.empty_like(u)
