@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from numba import njit
 
+from dipsim.particle_mesh import _contract
 from dipsim.simd import axpy_rows, dot_rows
 
 
@@ -15,14 +16,12 @@ def _axpy(grid, offsets, factors, x, n_vec):
 
 @njit
 def _dot(fields, offsets, factors, out, n_vec):
-    if n_vec == 3:
-        dot_rows(fields, offsets, factors, out, 3)
-    elif n_vec == 6:
-        dot_rows(fields, offsets, factors, out, 6)
-    elif n_vec == 9:
-        dot_rows(fields, offsets, factors, out, 9)
-    else:
-        dot_rows(fields, offsets, factors, out, 12)
+    _contract(fields, offsets, factors, out, n_vec)  # dot_rows for each literal n_vec
+
+
+@njit
+def _dot2(fields, offsets, factors, out):
+    dot_rows(fields, offsets, factors, out, 2)
 
 
 @pytest.mark.parametrize("n_vec", [1, 3, 4])
@@ -40,7 +39,7 @@ def test_axpy_rows_adds_every_row_in_order(n_vec, rng):
     np.testing.assert_allclose(grid, ref, rtol=0, atol=60 * 4e-16 * np.abs(ref).max())
 
 
-@pytest.mark.parametrize("n_vec", [3, 6, 9, 12])
+@pytest.mark.parametrize("n_vec", range(3, 13))  # every count the mesh uses (w = 4 .. 16)
 def test_dot_rows_sums_the_weighted_rows(n_vec, rng):
     fields = rng.normal(size=800)
     offsets = rng.integers(0, 800 - 4 * n_vec, 100)
@@ -55,9 +54,9 @@ def test_dot_rows_sums_the_weighted_rows(n_vec, rng):
 
 
 def test_zero_rows_give_zero_sums():
-    out = np.full(12, np.nan)
-    _dot(np.ones(20), np.zeros(0, np.int64), np.zeros(0), out, 3)
-    assert np.array_equal(out, np.zeros(12))
+    out = np.full(8, np.nan)
+    _dot2(np.ones(20), np.zeros(0, np.int64), np.zeros(0), out)
+    assert np.array_equal(out, np.zeros(8))
 
 
 def test_other_types_are_rejected_at_compile_time():

@@ -192,13 +192,26 @@ def _pad_fields(f0, f1, f2, pad, out):
 
 @njit(cache=True, inline="always")
 def _contract(fields, offsets, factors, sums, n_vec):
-    """`simd.dot_rows` with its literal vector count (3 components x padded width / 4)."""
+    """`simd.dot_rows` with its literal vector count n_vec = ceil(3 w / 4), 3 <= n_vec <= 12
+    (w = 4 .. 16): the 3 w values of each window row and up to 3 more."""
     if n_vec == 3:
         dot_rows(fields, offsets, factors, sums, 3)
+    elif n_vec == 4:
+        dot_rows(fields, offsets, factors, sums, 4)
+    elif n_vec == 5:
+        dot_rows(fields, offsets, factors, sums, 5)
     elif n_vec == 6:
         dot_rows(fields, offsets, factors, sums, 6)
+    elif n_vec == 7:
+        dot_rows(fields, offsets, factors, sums, 7)
+    elif n_vec == 8:
+        dot_rows(fields, offsets, factors, sums, 8)
     elif n_vec == 9:
         dot_rows(fields, offsets, factors, sums, 9)
+    elif n_vec == 10:
+        dot_rows(fields, offsets, factors, sums, 10)
+    elif n_vec == 11:
+        dot_rows(fields, offsets, factors, sums, 11)
     else:
         dot_rows(fields, offsets, factors, sums, 12)
 
@@ -206,22 +219,22 @@ def _contract(fields, offsets, factors, sums, n_vec):
 @njit(cache=True, parallel=True, nogil=True, fastmath=True)
 def _interpolate(start, weights, n, m, pad, w, fields, out):
     """out[a, d] = sum over the window of phi phi phi fields[..., d]: the adjoint of `_spread`
-    (fields flat, rows of length m, the three components interleaved). Per particle the w^2
-    rows (all 3 W values, W the padded width) are summed with the axis-0/1 weights in vector
+    (fields flat, rows of length m, the three components interleaved). Per particle the first
+    4 ceil(3 w / 4) values of its w^2 window rows are summed with the axis-0/1 weights in vector
     registers, then weighted along axis 2: one fixed sequence of operations per particle,
     whatever the number of threads."""
     n_part = start.shape[0]
-    width = weights.shape[2]
+    n_vec = (3 * w + 3) // 4
     n_blocks = (n_part + 63) // 64
     for blk in prange(n_blocks):
         offsets = np.empty(w * w, np.int64)
         factors = np.empty(w * w)
-        sums = np.empty(3 * width)
+        sums = np.empty(4 * n_vec)
         for a in range(64 * blk, min(64 * blk + 64, n_part)):
             _window_rows(start, weights, a, n, m, pad, w, offsets, factors)
             for r in range(w * w):
                 offsets[r] *= 3
-            _contract(fields, offsets, factors, sums, 3 * width // 4)
+            _contract(fields, offsets, factors, sums, n_vec)
             w2 = weights[a, 2]
             s0 = 0.0
             s1 = 0.0
