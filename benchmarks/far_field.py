@@ -109,7 +109,7 @@ def bench_far_field(sizes, phi=0.5, tol=1e-6, repeats=5, nthreads=1):
         t0 = CLOCK()
         plan = FarFieldPlan(n, L, "dip", tol, nthreads=nthreads)
         setup = CLOCK() - t0
-        reps = repeats if n <= 10_000 else 3
+        reps = 31 if n <= 1000 else (repeats if n <= 10_000 else 3)
         t_eval = median_time(lambda plan=plan, x=x: plan.evaluate(x), reps)
         t_mesh = median_time(lambda plan=plan, x=x: plan.fourier_part(x), reps)
         t_real = median_time(lambda plan=plan, x=x: plan.real_part(x), reps)
