@@ -193,7 +193,8 @@ def _pad_fields(f0, f1, f2, pad, out):
 @njit(cache=True, inline="always")
 def _contract(fields, offsets, factors, sums, n_vec):
     """`simd.dot_rows` with its literal vector count n_vec = ceil(3 w / 4), 3 <= n_vec <= 12
-    (w = 4 .. 16): the 3 w values of each window row and up to 3 more."""
+    (w = 4 .. 16): the 3 w values of each window row and up to 3 more. Spelled out: with
+    numba's literal_unroll instead, the prange of `_interpolate` no longer runs in parallel."""
     if n_vec == 3:
         dot_rows(fields, offsets, factors, sums, 3)
     elif n_vec == 4:
