@@ -1,5 +1,6 @@
 """GSD schema round trip, HOOMD conventions, and checkpoint restore after damage."""
 
+import dataclasses
 import os
 import shutil
 
@@ -85,6 +86,25 @@ def test_round_trip(tmp_path, rng):
     assert traj.t_discard == 0.2
     assert read_metadata(path)["seed"] == 3
     assert read_metadata(path)["schema_version"] == 1
+
+
+def test_a_slice_reads_those_frames_only(tmp_path, rng):
+    """read_trajectory(path, 2, 5) is frames 2..4 of the whole read, contacts included; the
+    frame-by-frame reader agrees with gsd.hoomd's own frames (a chunk a frame lacks is frame
+    0's; the writer leaves out what equals it, e.g. frame 0's step 0)."""
+    frames = _frames(rng)
+    frames[3] = dataclasses.replace(frames[3], velocities=frames[0].velocities)
+    path = tmp_path / "t.gsd"
+    _write(path, frames)
+    whole, part = read_trajectory(path), read_trajectory(path, 2, 5)
+    np.testing.assert_array_equal(part.positions, whole.positions[2:5])
+    np.testing.assert_array_equal(part.step, whole.step[2:5])
+    keep = (whole.contacts.step >= 20) & (whole.contacts.step <= 40)
+    np.testing.assert_array_equal(part.contacts.theta, whole.contacts.theta[keep])
+    with gsd.hoomd.open(path) as f:
+        for k, snap in enumerate(f):
+            np.testing.assert_array_equal(whole.velocities[k], snap.particles.velocity)
+            assert whole.step[k] == snap.configuration.step
 
 
 def test_hoomd_conventions(tmp_path, rng):

@@ -25,6 +25,9 @@ import numpy as np
 
 SCHEMA_VERSION = 1
 _LOG = "dipsim/"
+_LOG_CHUNK = "log/" + _LOG  # the chunk names of gsd.hoomd's frame.log entries
+_FRAME_LOGS = ("time", "min_separation", "ev_iterations", "steps_covered")
+_NO_STEP, _NO_RECORDS = np.zeros(1, np.uint64), np.empty(0)  # defaults: step 0, no contacts
 _HEADER = struct.Struct("<QQQQQ")  # magic, index location/entries, namelist location/entries
 _HEADER_BYTES = 256
 _INDEX_ENTRY_BYTES = 32
@@ -224,38 +227,56 @@ def read_metadata(path) -> dict:
 
 
 def read_trajectory(path, start: int = 0, stop: int | None = None) -> Trajectory:
-    """Read frames [start, stop) of a dipsim GSD trajectory into float64 arrays."""
-    with gsd.hoomd.open(path, mode="r") as f:
-        snaps = list(f[start:stop])
-        meta = json.loads(f[0].log[_LOG + "metadata_json"].tobytes().decode())
-    L = float(snaps[0].configuration.box[0]) if snaps else float("nan")
+    """Read frames [start, stop) of a dipsim GSD trajectory into float64 arrays.
 
-    def stack(get, dtype):
-        return np.array([get(s) for s in snaps], dtype)
+    Frame by frame through the GSD file layer (HOOMD schema: a chunk a frame lacks is frame
+    0's, or the schema default where frame 0 lacks it too), straight into the output arrays;
+    the contact records are joined one field at a time.
+    Peak memory is about the result's size (dense runs: mostly contact records, ~32 bytes per
+    contact per step) plus one field of them."""
+    with gsd.fl.open(str(path), mode="r") as f:
+        frames = range(f.nframes)[start:stop]
 
-    def log(name):
-        return stack(lambda s: s.log[_LOG + name][0], np.float64)
+        def chunk(frame, name, default=None):
+            for k in (frame, 0):
+                if f.chunk_exists(k, name):
+                    return f.read_chunk(k, name)
+            if default is None:
+                raise KeyError(f"{path}: no chunk {name} in frame {frame} or frame 0")
+            return default
 
-    pos = stack(lambda s: s.particles.position, np.float64)
-    img = stack(lambda s: s.particles.image, np.float64)
-    contacts = Contacts(
-        *(
-            np.concatenate(
-                [s.log[_LOG + "contact_" + name] for s in snaps] or [np.empty(0)]
-            ).astype(dtype, copy=False)
-            for name, dtype in zip(_CONTACT_FIELDS, _CONTACT_DTYPES, strict=True)
-        )
-    )
+        meta = json.loads(f.read_chunk(0, _LOG_CHUNK + "metadata_json").tobytes().decode())
+        first = frames[0] if frames else 0
+        L = float(chunk(first, "configuration/box")[0]) if frames else float("nan")
+        n = len(chunk(first, "particles/position")) if frames else 0
+        pos = np.empty((len(frames), n, 3))
+        vel = np.empty((len(frames), n, 3))
+        logs = {name: np.empty(len(frames)) for name in _FRAME_LOGS}
+        step = np.empty(len(frames), np.int64)
+        zeros = np.zeros((n, 3))  # schema defaults: image, velocity
+        parts = {name: [] for name in _CONTACT_FIELDS}
+        for t, k in enumerate(frames):
+            image = chunk(k, "particles/image", zeros)
+            pos[t] = chunk(k, "particles/position") + 0.5 * L + image * L
+            vel[t] = chunk(k, "particles/velocity", zeros)
+            step[t] = chunk(k, "configuration/step", _NO_STEP)[0]
+            for name, values in logs.items():
+                values[t] = chunk(k, _LOG_CHUNK + name)[0]
+            for name, records in parts.items():
+                records.append(chunk(k, _LOG_CHUNK + "contact_" + name, _NO_RECORDS))
+    fields = {}
+    for name, dtype in zip(_CONTACT_FIELDS, _CONTACT_DTYPES, strict=True):
+        fields[name] = np.concatenate(parts.pop(name) or [np.empty(0)]).astype(dtype, copy=False)
     return Trajectory(
-        step=stack(lambda s: s.configuration.step, np.int64),
-        time=log("time"),
+        step=step,
+        time=logs["time"],
         box_length=L,
-        positions=pos + 0.5 * L + img * L,
-        velocities=stack(lambda s: s.particles.velocity, np.float64),
-        min_separation=log("min_separation"),
-        ev_iterations=log("ev_iterations").astype(np.int64),
-        steps_covered=log("steps_covered").astype(np.int64),
-        contacts=contacts,
+        positions=pos,
+        velocities=vel,
+        min_separation=logs["min_separation"],
+        ev_iterations=logs["ev_iterations"].astype(np.int64),
+        steps_covered=logs["steps_covered"].astype(np.int64),
+        contacts=Contacts(**fields),
         metadata=meta,
     )
 
