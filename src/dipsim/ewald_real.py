@@ -113,7 +113,7 @@ _EXP_9 = (
     0.9999999999990792,
 )
 # tol at and above which the degree-9 pair (kernel error ~1e-10 of the local free-space
-# kernel) is used: 1e-10 <= tol/100 with a factor 10 to spare. ~8 % faster per pair.
+# kernel) is used: 1e-10 <= tol/100 with a factor 10 to spare; real space 5-7 % faster.
 _SHORT_KERNEL_TOL = 1e-7
 
 
