@@ -54,6 +54,26 @@ def test_counts_per_step_and_per_particle():
     assert s.repulsive_fraction == pytest.approx(0.75)
 
 
+@pytest.mark.parametrize("chunk", [1, 3, 7, 10**6])
+def test_chunks_of_whole_steps_and_record_order_change_nothing(chunk, rng):
+    """The counts are made a chunk of steps at a time (bounded memory on dense runs) and sort
+    records that are not in step order (stably: the first record of a pair still decides):
+    the same statistics for any chunk size and any order of the steps."""
+    step = np.repeat(np.arange(1, 41), rng.integers(0, 6, 40))
+    n = len(step)
+    i, j = rng.integers(0, 6, n), rng.integers(6, 12, n)  # repeats within a step happen
+    theta = rng.uniform(0, np.pi / 2, n)
+    ref = ContactStatistics().compute(_contacts(step, i, j, theta), 3, 37, 12)
+    order = np.argsort(rng.permutation(40)[step - 1], kind="stable")  # steps shuffled
+    stats = ContactStatistics()
+    stats.chunk_records = chunk
+    got = stats.compute(_contacts(step[order], i[order], j[order], theta[order]), 3, 37, 12)
+    assert got.n_contacts == ref.n_contacts
+    for kind in ("total", "attractive", "repulsive"):
+        assert got.per_step[kind] == ref.per_step[kind]
+        assert got.per_step_error[kind] == ref.per_step_error[kind]
+
+
 def test_errors_of_independent_poisson_steps(rng):
     n_steps, rate, N = 20000, 0.8, 50
     per_step = rng.poisson(rate, n_steps)

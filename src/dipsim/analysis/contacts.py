@@ -50,17 +50,17 @@ class ContactStatistics:
             raise InputError(f"steps ({first_step}, {last_step}]: need at least 2 steps")
         if n_particles < 2:
             raise InputError(f"n_particles = {n_particles}: need at least 2")
+        total = np.zeros(n_steps)
+        att = np.zeros(n_steps)
         step = np.asarray(contacts.step, np.int64)
-        keep = (step > first_step) & (step <= last_step)
-        i = np.asarray(contacts.i, np.int64)[keep]
-        j = np.asarray(contacts.j, np.int64)[keep]
-        lo, hi = np.minimum(i, j), np.maximum(i, j)
-        key = ((step[keep] - first_step - 1) * n_particles + lo) * n_particles + hi
-        key, first = np.unique(key, return_index=True)
-        s = key // (n_particles * n_particles)
-        attractive = is_attractive(np.asarray(contacts.theta)[keep][first], self.theta_c)
-        total = np.bincount(s, minlength=n_steps).astype(np.float64)
-        att = np.bincount(s[attractive], minlength=n_steps).astype(np.float64)
+        order = None  # trajectories hold the records in step order; others are sorted first
+        if not _in_order(step, self.chunk_records):
+            order = np.argsort(step, kind="stable")  # stable: first records stay first
+            step = step[order]
+        lo, hi = np.searchsorted(step, [first_step + 1, last_step + 1])
+        for a, b in self._chunks(step, int(lo), int(hi)):
+            rows = slice(a, b) if order is None else order[a:b]
+            self._count(contacts, rows, step[a:b] - first_step - 1, n_particles, total, att)
         self.n_steps = n_steps
         self.n_contacts = int(total.sum())
         self.blocks = {
@@ -80,3 +80,43 @@ class ContactStatistics:
             self.repulsive_fraction = float("nan")
             self.repulsive_fraction_error = float("nan")
         return self
+
+    # records per chunk (~60 bytes each of working memory): the counts are made a chunk of whole
+    # steps at a time, so memory does not grow with the run (dense runs record ~10^3 per step)
+    chunk_records = 4_000_000
+
+    def _chunks(self, step, lo: int, hi: int):
+        """[a, b) ranges of sorted records lo .. hi - 1, about chunk_records each, whole steps."""
+        a = lo
+        while a < hi:
+            b = a + self.chunk_records
+            if b >= hi:
+                b = hi
+            else:
+                b = int(np.searchsorted(step, step[b], side="left"))  # back to a step's start
+                if b <= a:  # one step holds more than chunk_records: take it whole
+                    b = int(np.searchsorted(step, step[a], side="right"))
+            yield a, b
+            a = b
+
+    def _count(self, contacts, rows, s, n_particles, total, att):
+        """Add the records `rows` (whole steps; s their steps counted from 0) to the per-step
+        counts: a pair recorded several times in one step counts once, classified by its first
+        record."""
+        i = np.asarray(contacts.i[rows], np.int64)
+        j = np.asarray(contacts.j[rows], np.int64)
+        key = (s * n_particles + np.minimum(i, j)) * n_particles + np.maximum(i, j)
+        key, first = np.unique(key, return_index=True)
+        s = key // (n_particles * n_particles)
+        attractive = is_attractive(np.asarray(contacts.theta[rows])[first], self.theta_c)
+        total += np.bincount(s, minlength=len(total))
+        att += np.bincount(s[attractive], minlength=len(att))
+
+
+def _in_order(step, chunk: int) -> bool:
+    """Whether step is non-decreasing (checked chunk by chunk: no full-length temporaries)."""
+    for a in range(0, max(len(step) - 1, 0), chunk):
+        b = min(len(step), a + chunk + 1)
+        if np.any(step[a + 1 : b] < step[a : b - 1]):
+            return False
+    return True
