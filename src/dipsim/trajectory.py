@@ -230,10 +230,10 @@ def read_trajectory(path, start: int = 0, stop: int | None = None) -> Trajectory
     """Read frames [start, stop) of a dipsim GSD trajectory into float64 arrays.
 
     Frame by frame through the GSD file layer (HOOMD schema: a chunk a frame lacks is frame
-    0's, or the schema default where frame 0 lacks it too), straight into the output arrays;
-    the contact records are joined one field at a time.
-    Peak memory is about the result's size (dense runs: mostly contact records, ~32 bytes per
-    contact per step) plus one field of them."""
+    0's, or the schema default where frame 0 lacks it too), straight into output arrays of
+    the final size: a first pass counts the contact records (their step chunks only). Peak
+    memory is about the result's size (dense runs: mostly contact records, ~32 bytes per
+    contact per step; joining per-frame pieces instead kept ~2x that resident)."""
     with gsd.fl.open(str(path), mode="r") as f:
         frames = range(f.nframes)[start:stop]
 
@@ -254,7 +254,13 @@ def read_trajectory(path, start: int = 0, stop: int | None = None) -> Trajectory
         logs = {name: np.empty(len(frames)) for name in _FRAME_LOGS}
         step = np.empty(len(frames), np.int64)
         zeros = np.zeros((n, 3))  # schema defaults: image, velocity
-        parts = {name: [] for name in _CONTACT_FIELDS}
+        step_chunk = _LOG_CHUNK + "contact_step"
+        counts = [len(chunk(k, step_chunk, _NO_RECORDS)) for k in frames]
+        ends = np.cumsum([0, *counts])
+        records = {
+            name: np.empty(ends[-1], dtype)
+            for name, dtype in zip(_CONTACT_FIELDS, _CONTACT_DTYPES, strict=True)
+        }
         for t, k in enumerate(frames):
             image = chunk(k, "particles/image", zeros)
             pos[t] = chunk(k, "particles/position") + 0.5 * L + image * L
@@ -262,11 +268,9 @@ def read_trajectory(path, start: int = 0, stop: int | None = None) -> Trajectory
             step[t] = chunk(k, "configuration/step", _NO_STEP)[0]
             for name, values in logs.items():
                 values[t] = chunk(k, _LOG_CHUNK + name)[0]
-            for name, records in parts.items():
-                records.append(chunk(k, _LOG_CHUNK + "contact_" + name, _NO_RECORDS))
-    fields = {}
-    for name, dtype in zip(_CONTACT_FIELDS, _CONTACT_DTYPES, strict=True):
-        fields[name] = np.concatenate(parts.pop(name) or [np.empty(0)]).astype(dtype, copy=False)
+            for name, values in records.items():
+                piece = chunk(k, _LOG_CHUNK + "contact_" + name, _NO_RECORDS)
+                values[ends[t] : ends[t + 1]] = piece
     return Trajectory(
         step=step,
         time=logs["time"],
@@ -276,7 +280,7 @@ def read_trajectory(path, start: int = 0, stop: int | None = None) -> Trajectory
         min_separation=logs["min_separation"],
         ev_iterations=logs["ev_iterations"].astype(np.int64),
         steps_covered=logs["steps_covered"].astype(np.int64),
-        contacts=Contacts(**fields),
+        contacts=Contacts(**records),
         metadata=meta,
     )
 
