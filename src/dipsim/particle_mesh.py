@@ -122,10 +122,11 @@ def _window_weights(g, coef, w, start, weights):
 
 
 @njit(cache=True, inline="always")
-def _window_rows(start, weights, a, n, m, pad, w, offsets, factors):
+def _window_rows(start, weights, a, n, m, pad, w, stride, offsets, factors):
     """The w^2 grid rows of particle a's window: flat offsets of their first points (axes 0
     and 1 wrapped by index; axis 2 padded: rows of length m, the window from pad +
-    start[a, 2]) and the products of the axis-0 and axis-1 weights."""
+    start[a, 2]; stride values per grid point) and the products of the axis-0 and axis-1
+    weights."""
     for k0 in range(w):
         i0 = start[a, 0] + k0
         i0 = i0 - n if i0 >= n else (i0 + n if i0 < 0 else i0)  # start > -n, start + w < 2n
@@ -133,7 +134,7 @@ def _window_rows(start, weights, a, n, m, pad, w, offsets, factors):
         for k1 in range(w):
             i1 = start[a, 1] + k1
             i1 = i1 - n if i1 >= n else (i1 + n if i1 < 0 else i1)
-            offsets[k0 * w + k1] = (i0 * n + i1) * m + pad + start[a, 2]
+            offsets[k0 * w + k1] = stride * ((i0 * n + i1) * m + pad + start[a, 2])
             factors[k0 * w + k1] = f0 * weights[a, 1, k1]
 
 
@@ -151,7 +152,7 @@ def _spread(start, weights, n, m, pad, w, grids):
         offsets = np.empty(w * w, np.int64)
         factors = np.empty(w * w)
         for a in range(c * start.shape[0] // n_chunks, (c + 1) * start.shape[0] // n_chunks):
-            _window_rows(start, weights, a, n, m, pad, w, offsets, factors)
+            _window_rows(start, weights, a, n, m, pad, w, 1, offsets, factors)
             axpy_rows(grid, offsets, factors, weights[a, 2], n_vec)
 
 
@@ -232,9 +233,7 @@ def _interpolate(start, weights, n, m, pad, w, fields, out):
         factors = np.empty(w * w)
         sums = np.empty(4 * n_vec)
         for a in range(64 * blk, min(64 * blk + 64, n_part)):
-            _window_rows(start, weights, a, n, m, pad, w, offsets, factors)
-            for r in range(w * w):
-                offsets[r] *= 3
+            _window_rows(start, weights, a, n, m, pad, w, 3, offsets, factors)
             _contract(fields, offsets, factors, sums, n_vec)
             w2 = weights[a, 2]
             s0 = 0.0
