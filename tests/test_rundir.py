@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import gsd.hoomd
@@ -57,12 +58,12 @@ def frames(path):
     return out
 
 
-def assert_same_frames(a, b):
+def assert_same_frames(a, b, skip=()):
     fa, fb = frames(a), frames(b)
     assert len(fa) == len(fb)
     for x, y in zip(fa, fb, strict=True):
         assert x.keys() == y.keys()
-        for k in x:
+        for k in x.keys() - set(skip):
             np.testing.assert_array_equal(x[k], y[k], err_msg=k)
 
 
@@ -133,6 +134,65 @@ def test_other_configuration_is_refused_and_nothing_touched(reference, tmp_path)
     # the checkpoint interval does not change the result, so it may differ
     raw = {**RAW, "run": {**RAW["run"], "checkpoint_interval": 60.0}}
     assert run(write_config(tmp_path / "slower.toml", raw), out) == 0
+    assert snapshot(out) == before
+
+
+def copy_run(out, dest):
+    dest.mkdir()
+    for p in out.iterdir():
+        (dest / p.name).write_bytes(p.read_bytes())
+    return dest
+
+
+def longer(tmp_path, t_total, raw=RAW):
+    raw = {**raw, "run": {**raw["run"], "t_total": t_total}}
+    return write_config(tmp_path / f"t{t_total:g}.toml", raw)
+
+
+def test_extended_run_is_bitwise_a_longer_run_even_when_interrupted(reference, tmp_path):
+    """A finished run given a larger t_total goes on from its last step: the trajectory equals
+    a run to the new t_total from the start; interrupting the extension changes nothing."""
+    _, ref = reference
+    cfg = longer(tmp_path, 6.0)
+    direct = tmp_path / "direct"
+    assert run(cfg, direct) == 0
+    out = copy_run(ref, tmp_path / "extended")
+    # interrupted at the 30th evaluation of the extension (step 229 of 300), then resumed
+    interrupted_run(cfg, out, at=30)
+    state, _, _, stats = read_checkpoint(out / CHECKPOINT, 0.02)
+    assert not bool(stats["finished"]) and 200 <= state.step < 300
+    assert load_config(out / CONFIG).run.t_total == 6.0
+    assert run(cfg, out) == 0
+    # the metadata keeps the configuration the run started with: t_total 4, not 6
+    assert_same_frames(out / TRAJECTORY, direct / TRAJECTORY, skip=["dipsim/metadata_json"])
+    started, config = read_trajectory(out / TRAJECTORY).metadata["config"], load_config(cfg)
+    assert started == replace(config, run=replace(config.run, t_total=4.0)).to_dict()
+    log = (out / LOG).read_text()
+    assert log.count("extending: run.t_total 4 -> 6 a/U0") == 1 and "finished step 300" in log
+    state, _, _, stats = read_checkpoint(out / CHECKPOINT, 0.02)
+    assert state.step == 300 and bool(stats["finished"])
+    assert run(cfg, out) == 0  # finished at its new length: nothing to do
+    assert (out / LOG).read_text() == log
+
+
+def test_shortening_or_extending_with_another_change_is_refused(reference, tmp_path):
+    _, ref = reference
+    before = snapshot(ref)
+    with pytest.raises(InputError, match=r"^run.t_total: .* extended .* not shortened, got 2$"):
+        run(longer(tmp_path, 2.0), ref)
+    raw = {**RAW, "system": {**RAW["system"], "seed": 8}}
+    with pytest.raises(InputError, match=r"another configuration \(system.seed"):
+        run(longer(tmp_path, 6.0, raw), ref)
+    assert snapshot(ref) == before
+
+
+def test_run_whose_last_step_is_not_a_frame_cannot_be_extended(tmp_path):
+    """Its contact records after the last frame were never written (output.every = 5)."""
+    out = tmp_path / "run"
+    assert run(longer(tmp_path, 1.98), out) == 0  # 99 steps
+    before = snapshot(out)
+    with pytest.raises(InputError, match=r"cannot be extended: its last step 99 is not a frame"):
+        run(longer(tmp_path, 3.0), out)
     assert snapshot(out) == before
 
 

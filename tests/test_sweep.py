@@ -306,6 +306,42 @@ def test_analyze_only_reanalyses_finished_points_and_runs_nothing(reference, tmp
     assert summary == want  # the same analysis, redone
 
 
+def test_longer_sweep_file_extends_its_finished_points(reference, cluster, tmp_path):
+    """run.t_total raised (nothing else): every point goes on from its last step, as if it had
+    been run to the new length from the start, and is analysed again over the longer run."""
+    import shutil
+
+    from dipsim.rundir import execute
+
+    sweep_dir = tmp_path / "tiny"
+    shutil.copytree(reference.directory, sweep_dir)
+    raw = {**TINY, "run": {**TINY["run"], "t_total": 5.0}}
+    result = run_sweep(
+        write_sweep(tmp_path / "longer.toml", raw),
+        sweep_dir,
+        scheduler=cluster.scheduler_address,
+        model_factory=far_field_model,
+        quiet=True,
+    )
+    assert [o.status for o in result.outcomes] == ["done"] * 3
+    config = sweep_dir / "configs" / "phi0.3.toml"
+    assert tomllib.loads(config.read_text())["run"]["t_total"] == 5.0
+    direct = tmp_path / "direct"
+    assert execute(config, direct, quiet=True, model_factory=far_field_model) == 0
+    a, b = (read_trajectory(d / TRAJECTORY) for d in (sweep_dir / "phi0.3", direct))
+    for field in ("step", "positions", "velocities", "min_separation", "steps_covered"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+    np.testing.assert_array_equal(a.contacts.bin, b.contacts.bin)
+    summary = json.loads((sweep_dir / "phi0.3" / "analysis" / "summary.json").read_text())
+    assert summary["provenance"]["run_config"]["run"]["t_total"] == 5.0
+    assert summary["provenance"]["run"]["config"]["run"]["t_total"] == 4.0  # as it started
+    assert summary["provenance"]["analysis"]["steady_steps"] == 200  # (5 - 1) / 0.02
+    assert "extending: run.t_total 4 -> 5 a/U0" in (sweep_dir / "phi0.3" / LOG).read_text()
+    shorter = {**TINY, "run": {**TINY["run"], "t_total": 3.0}}
+    with pytest.raises(InputError, match="holds another sweep"):
+        run_sweep(write_sweep(tmp_path / "shorter.toml", shorter), sweep_dir, quiet=True)
+
+
 def test_damaged_checkpoint_fails_its_point_and_the_others_go_on(reference, tmp_path, capsys):
     import shutil
 

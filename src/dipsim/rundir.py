@@ -12,6 +12,12 @@ positions (so a restart evaluates nothing twice) and ``TrajectoryWriter.checkpoi
 Resuming restores the trajectory to its checkpoint state first (``restore_trajectory``), so the
 resumed run is bitwise equal to an uninterrupted one, whatever happened to the file after the
 checkpoint. The time loop uses no random numbers: the seed only enters the initial state.
+
+A finished run is *extended* by running it again with a larger ``run.t_total`` and nothing else
+changed: the checkpoint is marked unfinished, config.toml rewritten, and the run resumes from
+its last step, so the longer trajectory is bitwise that of a run to the new t_total from the
+start (the trajectory's metadata keeps the configuration it started with; the log says when
+it was extended). A run cannot be shortened.
 """
 
 from __future__ import annotations
@@ -157,11 +163,19 @@ class _Log:
         self._fh.close()
 
 
+def _longer(config: RunConfig, existing: RunConfig) -> bool:
+    """``config`` is ``existing`` with another run.t_total and nothing else that matters."""
+    same_length = replace(config, run=replace(config.run, t_total=existing.run.t_total))
+    return _comparable(same_length) == _comparable(existing)
+
+
 def inspect(out: Path, config: RunConfig, force: bool) -> str:
-    """What to do with run directory ``out``: "fresh", "resume" or "finished". Touches nothing.
+    """What to do with run directory ``out``: "fresh", "resume", "extend" or "finished".
+    Touches nothing.
 
     An existing directory must hold a run of the same configuration (the checkpoint interval
-    may differ). --force makes "fresh" of a finished or interrupted run.
+    may differ), or of the same one with a smaller run.t_total ("extend": module doc). --force
+    makes "fresh" of a finished or interrupted run.
     """
     if not out.exists() or (out.is_dir() and not any(out.iterdir())):
         return "fresh"
@@ -174,13 +188,35 @@ def inspect(out: Path, config: RunConfig, force: bool) -> str:
     except InputError as err:
         raise InputError(f"--out: {out / CONFIG} is not a valid configuration ({err})") from None
     mine, theirs = _comparable(config), _comparable(existing)
-    if mine != theirs:
+    extend = mine != theirs and _longer(config, existing)
+    if extend and config.run.t_total < existing.run.t_total:
+        raise InputError(
+            f"run.t_total: {out} holds a run to {existing.run.t_total:g} a/U0; a run can be "
+            f"extended (a larger t_total), not shortened, got {config.run.t_total:g}"
+        )
+    if mine != theirs and not extend:
         diff = _first_difference(mine, theirs)
         raise InputError(f"--out: {out} holds a run of another configuration ({diff})")
     if force or not (out / CHECKPOINT).is_file():
         return "fresh"
-    _, _, _, stats = read_checkpoint(out / CHECKPOINT, config.run.dt)
-    return "finished" if bool(stats["finished"]) else "resume"
+    state, _, _, stats = read_checkpoint(out / CHECKPOINT, config.run.dt)
+    finished = bool(stats["finished"])
+    if not extend:
+        return "finished" if finished else "resume"
+    if finished and state.step % config.output.every:
+        raise InputError(
+            f"run.t_total: {out} cannot be extended: its last step {state.step} is not a frame "
+            f"(output.every = {config.output.every}), so its last contact records were not kept"
+        )
+    return "extend"
+
+
+def _reopen(out: Path, config: RunConfig) -> None:
+    """Make the finished run in ``out`` resumable to ``config``'s longer t_total: the
+    checkpoint marked unfinished first, then config.toml rewritten (each atomic)."""
+    state, velocity, token, stats = read_checkpoint(out / CHECKPOINT, config.run.dt)
+    write_checkpoint(out / CHECKPOINT, state, velocity, token, {**stats, "finished": False})
+    atomic_write(out / CONFIG, lambda fh: fh.write(config.to_toml().encode()))
 
 
 def execute(
@@ -209,6 +245,12 @@ def execute(
         if inspect(out, config, force) != action:
             raise InputError(f"--out: {out} changed while this run started; run it again")
         checkpoint = None
+        if action == "extend":
+            before = load_config(out / CONFIG).run.t_total
+            with contextlib.closing(_Log(out / LOG)) as log:
+                log(f"extending: run.t_total {before:g} -> {config.run.t_total:g} a/U0")
+            _reopen(out, config)
+            action = "resume"
         if action == "resume":
             checkpoint = read_checkpoint(out / CHECKPOINT, config.run.dt)
             try:

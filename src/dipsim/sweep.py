@@ -31,7 +31,8 @@ NAME joins the swept values: ``phi0.3``, ``phi0.3_N1000_seed2``, ``phi0.3_dt0.02
 draws one series per combination of the swept keys other than phi and seed (seeds averaged). A
 point is *done* when its run is finished and ``analysis/curves.npz`` is newer than its
 trajectory; done points are skipped, interrupted ones resume from their checkpoints
-(:func:`dipsim.rundir.execute`), finished but unanalysed ones are only analysed
+(:func:`dipsim.rundir.execute`), finished ones are extended when the sweep file's run.t_total
+has grown (and nothing else changed), finished but unanalysed ones are only analysed
 (``--analyze-only`` analyses every finished point again and runs nothing). Each pending
 point is one dask task (run, then analyse) on a ``LocalCluster`` of one single-threaded worker
 process per core, or on an existing cluster (``scheduler``: its address, or a scheduler file
@@ -285,7 +286,8 @@ def load_sweep(path) -> Sweep:
 
 
 def point_state(run_dir: Path, config: RunConfig) -> str:
-    """ "done", "analyse" (finished, not analysed), "resume" or "fresh"; touches nothing.
+    """ "done", "analyse" (finished, not analysed), "resume", "extend" (finished to a smaller
+    run.t_total) or "fresh"; touches nothing.
 
     InputError if ``run_dir`` holds a run of another configuration.
     """
@@ -328,7 +330,7 @@ def run_point(config_path, run_dir, model_factory=default_model, params=None) ->
     config = load_config(config_path)
     with _locked(config_path.with_suffix(".lock")):
         state = point_state(run_dir, config)
-        if state in ("fresh", "resume"):
+        if state in ("fresh", "resume", "extend"):
             execute(config_path, run_dir, quiet=True, model_factory=model_factory)
         if state != "done":
             analyse_point(run_dir, params)
@@ -401,6 +403,15 @@ def _client(scheduler: str | None, workers: int | None, n_tasks: int):
         yield client
 
 
+def _same_or_longer(new: dict, old: dict) -> bool:
+    """Sweep file ``new`` is ``old``, or ``old`` with a larger run.t_total (its points extended:
+    :func:`dipsim.rundir.inspect`)."""
+    t_new, t_old = new.get("run", {}).get("t_total"), old.get("run", {}).get("t_total")
+    if t_new is None or t_old is None or t_new < t_old:
+        return new == old
+    return {**new, "run": {**new["run"], "t_total": t_old}} == old
+
+
 def _check_out(out: Path, sweep: Sweep) -> None:
     """``out`` is new, empty, or holds this very sweep (then it resumes)."""
     if out.exists() and not out.is_dir():
@@ -412,7 +423,7 @@ def _check_out(out: Path, sweep: Sweep) -> None:
             existing = read_toml(out / SWEEP_FILE, "sweep file")
         except InputError as err:
             raise InputError(f"--out: {out / SWEEP_FILE} is unreadable ({err})") from None
-        if existing != tomllib.loads(sweep.to_toml()):
+        if not _same_or_longer(tomllib.loads(sweep.to_toml()), existing):
             raise InputError(
                 f"--out: {out} holds another sweep ({out / SWEEP_FILE} differs from this one); "
                 "choose another --out"

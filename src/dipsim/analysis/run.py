@@ -1,8 +1,9 @@
 """Analyses of a finished run directory -> analysis/summary.json, curves.npz and figures.
 
-Reads RUN_DIR/trajectory.gsd (and, from the checkpoint, whether the run finished; nothing is
-rerun). Every number is deterministic (the random occupancy cells come from a fixed seed), so
-analysing again gives the same summary. Nothing is written unless every analysis succeeded;
+Reads RUN_DIR/trajectory.gsd (and, from the checkpoint, whether the run finished, and its
+config.toml, which has the longer t_total of an extended run; nothing is rerun). Every number
+is deterministic (the random occupancy cells come from a fixed seed), so analysing again gives
+the same summary. Nothing is written unless every analysis succeeded;
 files are replaced atomically, ``curves.npz`` last (the sweep takes a ``curves.npz`` newer than
 the trajectory to mean "analysed").
 """
@@ -18,10 +19,12 @@ import numpy as np
 
 from dipsim.analysis.curves import curve_arrays
 from dipsim.analysis.summary import AnalysisParameters, summarize
+from dipsim.config import load_config
 from dipsim.errors import InputError
 from dipsim.layout import (
     ANALYSIS_DIR,
     CHECKPOINT,
+    CONFIG,
     CURVES_FILE,
     SUMMARY_FILE,
     TRAJECTORY,
@@ -86,6 +89,8 @@ def run_analysis(run_dir, params: AnalysisParameters | None = None, figures: boo
     ``curves.npz`` (:func:`dipsim.analysis.curves.curve_arrays`).
     """
     summary, results = summarize(load(run_dir), params)
+    if (Path(run_dir) / CONFIG).is_file():  # differs from provenance.run.config if extended
+        summary["provenance"]["run_config"] = load_config(Path(run_dir) / CONFIG).to_dict()
     summary["run_finished"] = finished = run_finished(run_dir)
     if finished is False:
         print(
