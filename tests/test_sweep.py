@@ -342,6 +342,76 @@ def test_longer_sweep_file_extends_its_finished_points(reference, cluster, tmp_p
         run_sweep(write_sweep(tmp_path / "shorter.toml", shorter), sweep_dir, quiet=True)
 
 
+def test_extend_runs_points_without_a_diffusive_window_on_and_a_rerun_does_nothing(
+    reference, cluster, tmp_path
+):
+    """[extend]: no point of the tiny sweep has a diffusive window in 3 a/U0 (its MSD is
+    ballistic), so each is extended to the doubled steady state 6 (t_total 7), then to the cap
+    8, is bitwise the run to t_total 8, and a rerun finds nothing to do."""
+    import shutil
+
+    from dipsim.rundir import execute
+
+    sweep_dir = tmp_path / "tiny"
+    shutil.copytree(reference.directory, sweep_dir)
+    path = write_sweep(tmp_path / "extend.toml", {**TINY, "extend": {"max_t_total": 8.0}})
+    kw = {"scheduler": cluster.scheduler_address, "model_factory": far_field_model, "quiet": True}
+    assert [o.status for o in run_sweep(path, sweep_dir, **kw).outcomes] == ["done"] * 3
+    for phi in PHI:
+        run_dir = sweep_dir / f"phi{phi:g}"
+        summary = json.loads((run_dir / "analysis" / "summary.json").read_text())
+        assert not summary["diffusive_window"]["found"]
+        assert summary["provenance"]["run_config"]["run"]["t_total"] == 8.0
+        log = (run_dir / LOG).read_text()
+        assert "run.t_total 4 -> 7 a/U0" in log and "run.t_total 7 -> 8 a/U0" in log
+    sweep_config = sweep_dir / "configs" / "phi0.5.toml"
+    assert tomllib.loads(sweep_config.read_text())["run"]["t_total"] == 4.0  # the sweep's own
+    longer = tmp_path / "phi0.5_t8.toml"
+    raw = tomllib.loads(sweep_config.read_text())
+    longer.write_text(tomli_w.dumps({**raw, "run": {**raw["run"], "t_total": 8.0}}))
+    assert execute(longer, tmp_path / "direct", quiet=True, model_factory=far_field_model) == 0
+    a, b = (read_trajectory(d / TRAJECTORY) for d in (sweep_dir / "phi0.5", tmp_path / "direct"))
+    np.testing.assert_array_equal(a.positions, b.positions)
+    np.testing.assert_array_equal(a.contacts.bin, b.contacts.bin)
+    before = point_files(sweep_dir)
+    assert run_sweep(path, sweep_dir, **kw).count("skipped") == 3
+    assert point_files(sweep_dir) == before
+    # the extended points stay readable and are analysed again under the same [extend]
+    assert run_sweep(path, sweep_dir, quiet=True, analyze_only=True).count("done") == 3
+
+
+def test_doubled_run_doubles_the_steady_state_ends_on_a_frame_and_stops_at_the_cap():
+    from dipsim.sweep import doubled_run
+
+    config = parse_config(
+        {
+            **{k: TINY[k] for k in ("system", "run", "output")},
+            "system": {**TINY["system"], "volume_fraction": 0.1},
+        }
+    )
+    assert doubled_run(config, 100.0).run.t_total == pytest.approx(7.0)  # 1 + 2 x 3
+    assert doubled_run(config, 5.97).run.t_total == pytest.approx(5.9)  # 295 steps, every 5
+    assert doubled_run(config, 4.05) is None  # 202 steps -> 200: no longer than now
+
+
+@pytest.mark.parametrize("found", [True, False])
+def test_only_a_point_without_a_diffusive_window_is_run_longer(tmp_path, found):
+    from dipsim.sweep import _longer_run
+
+    config = parse_config(
+        {
+            **{k: TINY[k] for k in ("system", "run", "output")},
+            "system": {**TINY["system"], "volume_fraction": 0.1},
+        }
+    )
+    (tmp_path / "analysis").mkdir()
+    summary = {"diffusive_window": {"found": found}}
+    (tmp_path / "analysis" / "summary.json").write_text(json.dumps(summary))
+    longer = _longer_run(tmp_path, config, 100.0)
+    assert (longer is None) == found
+    assert _longer_run(tmp_path, config, None) is None  # no [extend]
+
+
 def test_damaged_checkpoint_fails_its_point_and_the_others_go_on(reference, tmp_path, capsys):
     import shutil
 
@@ -414,6 +484,10 @@ BAD = [
     ({"analysis": {"msd_window": [3, 2]}}, "analysis.msd_window: window = "),
     ({"analysis": {"msd_window": [0, 1]}}, "analysis.msd_window: window = (0.0, 1.0)"),
     ({"analysis": {"msd_window": [1]}}, "analysis.msd_window: expected [t_start, t_end]"),
+    ({"extend": {"max_t_total": 4.0}}, "extend.max_t_total: must be > run.t_total = 4, got 4"),
+    ({"extend": {"until": 5}}, "extend.until: unknown key; allowed: max_t_total"),
+    ({"extend": {}}, "extend.max_t_total: required key is missing"),
+    ({"extend": 8.0}, "extend: must be a table"),
 ]
 
 

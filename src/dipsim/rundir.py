@@ -163,7 +163,7 @@ class _Log:
         self._fh.close()
 
 
-def _longer(config: RunConfig, existing: RunConfig) -> bool:
+def same_but_length(config: RunConfig, existing: RunConfig) -> bool:
     """``config`` is ``existing`` with another run.t_total and nothing else that matters."""
     same_length = replace(config, run=replace(config.run, t_total=existing.run.t_total))
     return _comparable(same_length) == _comparable(existing)
@@ -188,7 +188,7 @@ def inspect(out: Path, config: RunConfig, force: bool) -> str:
     except InputError as err:
         raise InputError(f"--out: {out / CONFIG} is not a valid configuration ({err})") from None
     mine, theirs = _comparable(config), _comparable(existing)
-    extend = mine != theirs and _longer(config, existing)
+    extend = mine != theirs and same_but_length(config, existing)
     if extend and config.run.t_total < existing.run.t_total:
         raise InputError(
             f"run.t_total: {out} holds a run to {existing.run.t_total:g} a/U0; a run can be "
@@ -234,6 +234,18 @@ def execute(
     """
     config = load_config(config_path)
     out = Path(out) if out is not None else Path.cwd() / Path(config_path).stem
+    return execute_config(config, out, force, quiet, model_factory)
+
+
+def execute_config(
+    config: RunConfig,
+    out: Path,
+    force: bool = False,
+    quiet: bool = False,
+    model_factory=default_model,
+) -> int:
+    """:func:`execute` of a configuration already loaded (a sweep extending a point)."""
+    out = Path(out)
     action = inspect(out, config, force)
     if action == "finished":
         print(f"dipsim run: {out} is finished; --force runs it again", file=sys.stderr)

@@ -14,6 +14,17 @@ by :mod:`dipsim.config`) plus a ``[sweep]`` table with the values to sweep and a
     msd_max_lag_fraction = 0.1           # optional: msd_max_lag_fraction, msd_slope_tolerance,
                                          #           msd_window = [t1, t2]
 
+An optional ``[extend]`` table runs points on whose MSD has no diffusive window::
+
+    [extend]
+    max_t_total = 6100.0                 # a/U0: such a point's steady state (t_total - t_discard)
+                                         #   is doubled, run (extended, bitwise the longer run)
+                                         #   and analysed again, until a window is found or
+                                         #   run.t_total would pass max_t_total
+
+Each point's run.t_total is then in its run directory's config.toml (configs/NAME.toml keeps
+the sweep's). The decision uses only the trajectory, so a rerun makes the same one.
+
 The points are the Cartesian product of the lists. A swept key must not also appear in its own
 table (``[system]``, ``[run]`` or ``[physics]``); every point's configuration is resolved and
 checked before anything is written, so one bad value is a one-line
@@ -60,7 +71,7 @@ import time
 import tomllib
 import traceback
 import uuid
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import tomli_w
@@ -73,14 +84,16 @@ from dipsim.config import RunConfig, load_config, parse_config, read_toml
 from dipsim.errors import DamagedRunError, InputError
 from dipsim.layout import (
     ANALYSIS_DIR,
+    CONFIG,
     CONFIGS,
     CURVES_FILE,
     STATUS_FILE,
+    SUMMARY_FILE,
     SWEEP_FILE,
     TRAJECTORY,
     atomic_write,
 )
-from dipsim.rundir import default_model, execute, inspect
+from dipsim.rundir import default_model, execute_config, inspect, same_but_length
 
 CURVES = CURVES_FILE  # written last by the analysis: its presence marks a point analysed
 
@@ -112,12 +125,14 @@ class SweepPoint:
 
 @dataclass(frozen=True)
 class Sweep:
-    """A checked sweep: the base run tables, the swept lists, [analysis] and every point."""
+    """A checked sweep: the base run tables, the swept lists, [analysis], every point and
+    [extend].max_t_total (None: points are run to run.t_total only)."""
 
     base: dict
     axes: dict
     analysis: dict
     points: tuple[SweepPoint, ...]
+    max_t_total: float | None = None
 
     @property
     def analysis_parameters(self) -> AnalysisParameters:
@@ -137,8 +152,10 @@ class Sweep:
         return next((k for k in SIZE_KEYS if k in self.axes), None)
 
     def to_dict(self) -> dict:
-        return {**self.base, "sweep": {k: list(v) for k, v in self.axes.items()}} | (
-            {"analysis": dict(self.analysis)} if self.analysis else {}
+        return (
+            {**self.base, "sweep": {k: list(v) for k, v in self.axes.items()}}
+            | ({"analysis": dict(self.analysis)} if self.analysis else {})
+            | ({"extend": {"max_t_total": self.max_t_total}} if self.max_t_total else {})
         )
 
     def to_toml(self) -> str:
@@ -241,6 +258,24 @@ def _analysis(table) -> dict:
     return out
 
 
+def _max_t_total(table, points) -> float | None:
+    """[extend].max_t_total, longer than every point's run.t_total."""
+    if table is None:
+        return None
+    if not isinstance(table, dict):
+        raise InputError(f"extend: must be a table, got {type(table).__name__}")
+    for key in table:
+        if key != "max_t_total":
+            raise InputError(f"extend.{key}: unknown key; allowed: max_t_total")
+    if "max_t_total" not in table:
+        raise InputError("extend.max_t_total: required key is missing (a/U0)")
+    value = _value("extend.max_t_total", table["max_t_total"], float)
+    shortest = max(p.config.run.t_total for p in points)
+    if value <= shortest:
+        raise InputError(f"extend.max_t_total: must be > run.t_total = {shortest:g}, got {value:g}")
+    return value
+
+
 def parse_sweep(raw: dict, base_dir: Path | None = None) -> Sweep:
     """Check and resolve a sweep given as nested dicts (parsed TOML); see the module doc."""
     raw = copy.deepcopy(raw)
@@ -248,6 +283,7 @@ def parse_sweep(raw: dict, base_dir: Path | None = None) -> Sweep:
         raise InputError("sweep: required table is missing (the values to sweep)")
     axes = _axes(raw.pop("sweep"))
     analysis = _analysis(raw.pop("analysis", {}))
+    extend = raw.pop("extend", None)
     for key in axes:
         table = SWEPT[key][0]
         if isinstance(raw.get(table), dict) and key in raw[table]:
@@ -276,13 +312,45 @@ def parse_sweep(raw: dict, base_dir: Path | None = None) -> Sweep:
     initial = points[0].config.system.initial
     if initial != "random":
         raw["system"]["initial"] = initial  # absolute, so the stored sweep works anywhere
-    return Sweep(raw, axes, analysis, tuple(points))
+    return Sweep(raw, axes, analysis, tuple(points), _max_t_total(extend, points))
 
 
 def load_sweep(path) -> Sweep:
     """Read and resolve a sweep file (relative system.initial paths: from its directory)."""
     path = Path(path)
     return parse_sweep(read_toml(path, "sweep file"), base_dir=path.parent)
+
+
+def point_config(run_dir: Path, config: RunConfig, max_t_total: float | None) -> RunConfig:
+    """The configuration a point runs under: the sweep's, or its run directory's own when an
+    [extend] made the run longer (up to ``max_t_total``; nothing else may differ)."""
+    path = run_dir / CONFIG
+    if max_t_total is None or not path.is_file():
+        return config
+    try:
+        own = load_config(path)
+    except InputError:
+        return config  # point_state says what is wrong with it
+    longer = config.run.t_total < own.run.t_total <= max_t_total
+    return own if longer and same_but_length(own, config) else config
+
+
+def doubled_run(config: RunConfig, max_t_total: float) -> RunConfig | None:
+    """``config`` with its steady state (t_total - t_discard) doubled, at most ``max_t_total``,
+    ending on a frame (so that it can be extended again); None if it cannot grow."""
+    r, every = config.run, config.output.every
+    n_discard = round(r.t_discard / r.dt)
+    n = min(n_discard + 2 * (r.n_steps - n_discard), math.floor(max_t_total / r.dt + 1e-9))
+    n -= n % every
+    return replace(config, run=replace(r, t_total=n * r.dt)) if n > r.n_steps else None
+
+
+def _longer_run(run_dir: Path, config: RunConfig, max_t_total: float | None) -> RunConfig | None:
+    """The next length of an analysed point whose MSD has no diffusive window, or None."""
+    if max_t_total is None or not (run_dir / ANALYSIS_DIR / SUMMARY_FILE).is_file():
+        return None
+    summary = json.loads((run_dir / ANALYSIS_DIR / SUMMARY_FILE).read_text())
+    return None if summary["diffusive_window"]["found"] else doubled_run(config, max_t_total)
 
 
 def point_state(run_dir: Path, config: RunConfig) -> str:
@@ -323,16 +391,22 @@ def _locked(path: Path, wait: bool = True):
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-def run_point(config_path, run_dir, model_factory=default_model, params=None) -> float:
-    """Run (or resume) one point and analyse it; the dask task. Returns its wall seconds."""
+def run_point(
+    config_path, run_dir, model_factory=default_model, params=None, max_t_total=None
+) -> float:
+    """Run (or resume) one point and analyse it, then extend it while its MSD has no diffusive
+    window and ``max_t_total`` allows (module doc); the dask task. Returns its wall seconds."""
     t0 = time.monotonic()
     config_path, run_dir = Path(config_path), Path(run_dir)
-    config = load_config(config_path)
     with _locked(config_path.with_suffix(".lock")):
+        config = point_config(run_dir, load_config(config_path), max_t_total)
         state = point_state(run_dir, config)
         if state in ("fresh", "resume", "extend"):
-            execute(config_path, run_dir, quiet=True, model_factory=model_factory)
+            execute_config(config, run_dir, quiet=True, model_factory=model_factory)
         if state != "done":
+            analyse_point(run_dir, params)
+        while (config := _longer_run(run_dir, config, max_t_total)) is not None:
+            execute_config(config, run_dir, quiet=True, model_factory=model_factory)
             analyse_point(run_dir, params)
     return time.monotonic() - t0
 
@@ -405,7 +479,8 @@ def _client(scheduler: str | None, workers: int | None, n_tasks: int):
 
 def _same_or_longer(new: dict, old: dict) -> bool:
     """Sweep file ``new`` is ``old``, or ``old`` with a larger run.t_total (its points extended:
-    :func:`dipsim.rundir.inspect`)."""
+    :func:`dipsim.rundir.inspect`); the [extend] tables may differ (they only lengthen runs)."""
+    new, old = ({k: v for k, v in d.items() if k != "extend"} for d in (new, old))
     t_new, t_old = new.get("run", {}).get("t_total"), old.get("run", {}).get("t_total")
     if t_new is None or t_old is None or t_new < t_old:
         return new == old
@@ -458,7 +533,10 @@ def run_sweep(
     states, outcomes = {}, {p.name: PointOutcome(p.name, "skipped") for p in sweep.points}
     for p in sweep.points:
         try:
-            states[p.name] = point_state(out / p.name, p.config)
+            config = point_config(out / p.name, p.config, sweep.max_t_total)
+            states[p.name] = point_state(out / p.name, config)
+            if states[p.name] == "done" and _longer_run(out / p.name, config, sweep.max_t_total):
+                states[p.name] = "extend"
         except DamagedRunError as err:  # this point cannot go on; the others can
             states[p.name] = "damaged"
             outcomes[p.name] = PointOutcome(p.name, "failed", error=str(err))
@@ -492,7 +570,8 @@ def reanalyse(sweep: Sweep, out: Path, quiet: bool = False) -> SweepResult:
     for p in sweep.points:
         t0 = time.monotonic()
         with _locked(out / CONFIGS / f"{p.name}.lock", wait=False) as mine:
-            if not mine or point_state(out / p.name, p.config) not in ("done", "analyse"):
+            config = point_config(out / p.name, p.config, sweep.max_t_total)
+            if not mine or point_state(out / p.name, config) not in ("done", "analyse"):
                 outcomes.append(PointOutcome(p.name, "skipped"))
                 continue
             analyse_point(out / p.name, sweep.analysis_parameters)
@@ -515,6 +594,7 @@ def _compute(client, sweep: Sweep, pending, out: Path, model_factory, outcomes, 
             str(out / p.name),
             model_factory,
             sweep.analysis_parameters,
+            sweep.max_t_total,
             key=f"dipsim-point-{p.name}-{tag}",
         ): p.name
         for p in pending
