@@ -2,6 +2,7 @@
 functions, and a report of a partly finished sweep (one point run in-process, stand-in model)."""
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -10,12 +11,12 @@ import tomli_w
 
 import dipsim
 from dipsim.cli import main
-from dipsim.layout import CONFIGS, SWEEP_FILE
+from dipsim.layout import CONFIGS, CURVES_FILE, SWEEP_FILE, TRAJECTORY
 from dipsim.mechanisms import far_field_pair_functions
 from dipsim.pair.table import PAIR_SEPARATIONS, changeover_distance
 from dipsim.report import Data, Group, PointResult, render
 from dipsim.report.figures import FIG10A
-from dipsim.sweep import load_sweep, parse_sweep, run_point
+from dipsim.sweep import export_results, load_sweep, parse_sweep, run_point
 from standins import FarFieldPairModel
 
 RAW = {
@@ -137,6 +138,25 @@ def test_exported_results_redraw_the_report_without_trajectories(partial_sweep, 
     assert {"sweep.toml", "phi0.3/analysis/summary.json", "phi0.3/log.txt"} <= files
     assert (dest / "report" / "fig1_snapshots.png").stat().st_size > 5000  # from curves.npz
     assert "- `phi0.1`: not analysed" in (dest / "report" / "report.md").read_text()
+
+
+def test_a_point_being_extended_is_not_exported_over_its_last_results(partial_sweep, tmp_path):
+    """Its config.toml already has the longer t_total, its summary not yet: dest keeps both."""
+    import shutil
+
+    sweep_dir = tmp_path / "sweep"
+    shutil.copytree(partial_sweep, sweep_dir)
+    dest = tmp_path / "results"
+    assert export_results(sweep_dir, dest) == ["phi0.3"]
+    before = {p: p.read_bytes() for p in (dest / "phi0.3").rglob("*") if p.is_file()}
+    point = sweep_dir / "phi0.3"
+    (point / "config.toml").write_text(
+        (point / "config.toml").read_text().replace("t_total = 4.0", "t_total = 7.0")
+    )
+    later = (point / "analysis" / CURVES_FILE).stat().st_mtime_ns + 10**9
+    os.utime(point / TRAJECTORY, ns=(later, later))  # frames appended after the analysis
+    assert export_results(sweep_dir, dest) == []
+    assert {p: p.read_bytes() for p in (dest / "phi0.3").rglob("*") if p.is_file()} == before
 
 
 RESULTS = Path(__file__).resolve().parents[1] / "results"

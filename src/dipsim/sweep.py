@@ -418,7 +418,9 @@ def export_results(sweep_dir, dest) -> list[str]:
     """Copy a sweep's small results to ``dest``: sweep.toml, status.json, configs/, and per
     analysed point its config, log (wall time) and analysis/summary.json + curves.npz (no
     trajectories, no checkpoints), so that ``dipsim report DEST`` redraws every figure. Files
-    already in ``dest`` are replaced; returns the names of the points exported."""
+    already in ``dest`` are replaced, except those of a point whose analysis is older than its
+    trajectory (being extended or rerun: its config would not match its summary); returns the
+    names of the points exported."""
     sweep_dir, dest = Path(sweep_dir), Path(dest)
     sweep = load_sweep(sweep_dir / SWEEP_FILE)
     dest.mkdir(parents=True, exist_ok=True)
@@ -427,8 +429,11 @@ def export_results(sweep_dir, dest) -> list[str]:
             atomic_write(dest / name, (sweep_dir / name).read_bytes())
     done = []
     for p in sweep.points:
-        src = sweep_dir / p.name
-        if not (src / ANALYSIS_DIR / CURVES).is_file():
+        src, curves = sweep_dir / p.name, sweep_dir / p.name / ANALYSIS_DIR / CURVES
+        trajectory = src / TRAJECTORY
+        if not curves.is_file() or (
+            trajectory.is_file() and trajectory.stat().st_mtime_ns > curves.stat().st_mtime_ns
+        ):
             continue
         for rel in EXPORTED:
             if (src / rel).is_file():
