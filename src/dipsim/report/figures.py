@@ -176,6 +176,8 @@ FIG1 = Figure(
 
 def _msd_inset(ax, d: Data):
     g = closest(d.main, [MSD_PHI])[0]
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo, lo + (hi - lo) / 0.55)  # the data in the lower 55 %, the inset above it
     ins = ax.inset_axes([0.56, 0.56, 0.42, 0.42])
     curves = g.results[0].curves
     found = bool(curves.get("msd_window_found", True))
