@@ -342,6 +342,28 @@ def test_longer_sweep_file_extends_its_finished_points(reference, cluster, tmp_p
         run_sweep(write_sweep(tmp_path / "shorter.toml", shorter), sweep_dir, quiet=True)
 
 
+def test_values_added_to_a_list_run_only_the_new_points(reference, cluster, tmp_path):
+    import shutil
+
+    sweep_dir = tmp_path / "tiny"
+    shutil.copytree(reference.directory, sweep_dir)
+    before = point_files(sweep_dir)
+    raw = {**TINY, "sweep": {"volume_fraction": [*PHI, 0.2]}}
+    result = run_sweep(
+        write_sweep(tmp_path / "more.toml", raw),
+        sweep_dir,
+        scheduler=cluster.scheduler_address,
+        model_factory=far_field_model,
+        quiet=True,
+    )
+    assert [o.status for o in result.outcomes] == ["skipped"] * 3 + ["done"]
+    assert point_files(sweep_dir) == before  # the old points untouched
+    assert (sweep_dir / "phi0.2" / "analysis" / CURVES).is_file()
+    fewer = {**TINY, "sweep": {"volume_fraction": PHI[:2]}}  # a value removed: refused
+    with pytest.raises(InputError, match="holds another sweep"):
+        run_sweep(write_sweep(tmp_path / "fewer.toml", fewer), sweep_dir, quiet=True)
+
+
 def test_extend_runs_points_without_a_diffusive_window_on_and_a_rerun_does_nothing(
     reference, cluster, tmp_path
 ):

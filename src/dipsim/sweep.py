@@ -482,18 +482,24 @@ def _client(scheduler: str | None, workers: int | None, n_tasks: int):
         yield client
 
 
-def _same_or_longer(new: dict, old: dict) -> bool:
-    """Sweep file ``new`` is ``old``, or ``old`` with a larger run.t_total (its points extended:
-    :func:`dipsim.rundir.inspect`); the [extend] tables may differ (they only lengthen runs)."""
+def _grown_from(new: dict, old: dict) -> bool:
+    """Sweep file ``new`` is ``old`` or ``old`` grown: a larger run.t_total (its finished points
+    extended: :func:`dipsim.rundir.inspect`), values added to the swept lists (new points; the
+    old ones keep their names and configurations), another [extend] table; nothing else."""
     new, old = ({k: v for k, v in d.items() if k != "extend"} for d in (new, old))
     t_new, t_old = new.get("run", {}).get("t_total"), old.get("run", {}).get("t_total")
-    if t_new is None or t_old is None or t_new < t_old:
-        return new == old
-    return {**new, "run": {**new["run"], "t_total": t_old}} == old
+    if t_new is not None and t_old is not None and t_new > t_old:
+        new = {**new, "run": {**new["run"], "t_total": t_old}}
+    lists_new, lists_old = new.get("sweep", {}), old.get("sweep", {})
+    if lists_new.keys() != lists_old.keys():
+        return False
+    if any(not set(lists_old[k]) <= set(lists_new[k]) for k in lists_old):
+        return False
+    return {**new, "sweep": None} == {**old, "sweep": None}
 
 
 def _check_out(out: Path, sweep: Sweep) -> None:
-    """``out`` is new, empty, or holds this very sweep (then it resumes)."""
+    """``out`` is new, empty, or holds this sweep or one it grew from (then it resumes)."""
     if out.exists() and not out.is_dir():
         raise InputError(f"--out: {out} exists and is not a directory")
     if out.is_dir() and any(out.iterdir()) and not (out / SWEEP_FILE).is_file():
@@ -503,7 +509,7 @@ def _check_out(out: Path, sweep: Sweep) -> None:
             existing = read_toml(out / SWEEP_FILE, "sweep file")
         except InputError as err:
             raise InputError(f"--out: {out / SWEEP_FILE} is unreadable ({err})") from None
-        if not _same_or_longer(tomllib.loads(sweep.to_toml()), existing):
+        if not _grown_from(tomllib.loads(sweep.to_toml()), existing):
             raise InputError(
                 f"--out: {out} holds another sweep ({out / SWEEP_FILE} differs from this one); "
                 "choose another --out"
