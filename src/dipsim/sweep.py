@@ -270,9 +270,9 @@ def _max_t_total(table, points) -> float | None:
     if "max_t_total" not in table:
         raise InputError("extend.max_t_total: required key is missing (a/U0)")
     value = _value("extend.max_t_total", table["max_t_total"], float)
-    shortest = max(p.config.run.t_total for p in points)
-    if value <= shortest:
-        raise InputError(f"extend.max_t_total: must be > run.t_total = {shortest:g}, got {value:g}")
+    longest = max(p.config.run.t_total for p in points)
+    if value <= longest:
+        raise InputError(f"extend.max_t_total: must be > run.t_total = {longest:g}, got {value:g}")
     return value
 
 
@@ -350,7 +350,8 @@ def _longer_run(run_dir: Path, config: RunConfig, max_t_total: float | None) -> 
     if max_t_total is None or not (run_dir / ANALYSIS_DIR / SUMMARY_FILE).is_file():
         return None
     summary = json.loads((run_dir / ANALYSIS_DIR / SUMMARY_FILE).read_text())
-    return None if summary["diffusive_window"]["found"] else doubled_run(config, max_t_total)
+    found = summary.get("diffusive_window", {}).get("found", True)  # unknown: leave it
+    return None if found else doubled_run(config, max_t_total)
 
 
 def point_state(run_dir: Path, config: RunConfig) -> str:
@@ -362,10 +363,16 @@ def point_state(run_dir: Path, config: RunConfig) -> str:
     action = inspect(run_dir, config, force=False)
     if action != "finished":
         return action
-    curves = run_dir / ANALYSIS_DIR / CURVES
-    if curves.is_file() and curves.stat().st_mtime_ns >= (run_dir / TRAJECTORY).stat().st_mtime_ns:
-        return "done"
-    return "analyse"
+    return "done" if _analysed(run_dir) else "analyse"
+
+
+def _analysed(run_dir: Path) -> bool:
+    """``curves.npz`` is there and not older than the trajectory (if there is one: exported
+    results have none)."""
+    curves, trajectory = run_dir / ANALYSIS_DIR / CURVES, run_dir / TRAJECTORY
+    if not curves.is_file():
+        return False
+    return not trajectory.is_file() or curves.stat().st_mtime_ns >= trajectory.stat().st_mtime_ns
 
 
 def analyse_point(run_dir, params: AnalysisParameters | None = None) -> dict:
@@ -429,11 +436,8 @@ def export_results(sweep_dir, dest) -> list[str]:
             atomic_write(dest / name, (sweep_dir / name).read_bytes())
     done = []
     for p in sweep.points:
-        src, curves = sweep_dir / p.name, sweep_dir / p.name / ANALYSIS_DIR / CURVES
-        trajectory = src / TRAJECTORY
-        if not curves.is_file() or (
-            trajectory.is_file() and trajectory.stat().st_mtime_ns > curves.stat().st_mtime_ns
-        ):
+        src = sweep_dir / p.name
+        if not _analysed(src):
             continue
         for rel in EXPORTED:
             if (src / rel).is_file():
