@@ -154,6 +154,17 @@ def reference(tmp_path_factory):
     return result
 
 
+def sweep_on(cluster, raw: dict, sweep_dir: Path, path: Path):
+    """Run sweep file ``raw`` (written to ``path``) into ``sweep_dir`` on the shared cluster."""
+    return run_sweep(
+        write_sweep(path, raw),
+        sweep_dir,
+        scheduler=cluster.scheduler_address,
+        model_factory=far_field_model,
+        quiet=True,
+    )
+
+
 @pytest.fixture(scope="module")
 def cluster():
     from distributed import LocalCluster
@@ -316,13 +327,7 @@ def test_longer_sweep_file_extends_its_finished_points(reference, cluster, tmp_p
     sweep_dir = tmp_path / "tiny"
     shutil.copytree(reference.directory, sweep_dir)
     raw = {**TINY, "run": {**TINY["run"], "t_total": 5.0}}
-    result = run_sweep(
-        write_sweep(tmp_path / "longer.toml", raw),
-        sweep_dir,
-        scheduler=cluster.scheduler_address,
-        model_factory=far_field_model,
-        quiet=True,
-    )
+    result = sweep_on(cluster, raw, sweep_dir, tmp_path / "longer.toml")
     assert [o.status for o in result.outcomes] == ["done"] * 3
     config = sweep_dir / "configs" / "phi0.3.toml"
     assert tomllib.loads(config.read_text())["run"]["t_total"] == 5.0
@@ -349,13 +354,7 @@ def test_values_added_to_a_list_run_only_the_new_points(reference, cluster, tmp_
     shutil.copytree(reference.directory, sweep_dir)
     before = point_files(sweep_dir)
     raw = {**TINY, "sweep": {"volume_fraction": [*PHI, 0.2]}}
-    result = run_sweep(
-        write_sweep(tmp_path / "more.toml", raw),
-        sweep_dir,
-        scheduler=cluster.scheduler_address,
-        model_factory=far_field_model,
-        quiet=True,
-    )
+    result = sweep_on(cluster, raw, sweep_dir, tmp_path / "more.toml")
     assert [o.status for o in result.outcomes] == ["skipped"] * 3 + ["done"]
     assert point_files(sweep_dir) == before  # the old points untouched
     assert (sweep_dir / "phi0.2" / "analysis" / CURVES).is_file()
@@ -376,9 +375,8 @@ def test_extend_runs_points_without_a_diffusive_window_on_and_a_rerun_does_nothi
 
     sweep_dir = tmp_path / "tiny"
     shutil.copytree(reference.directory, sweep_dir)
-    path = write_sweep(tmp_path / "extend.toml", {**TINY, "extend": {"max_t_total": 8.0}})
-    kw = {"scheduler": cluster.scheduler_address, "model_factory": far_field_model, "quiet": True}
-    assert [o.status for o in run_sweep(path, sweep_dir, **kw).outcomes] == ["done"] * 3
+    raw, path = {**TINY, "extend": {"max_t_total": 8.0}}, tmp_path / "extend.toml"
+    assert [o.status for o in sweep_on(cluster, raw, sweep_dir, path).outcomes] == ["done"] * 3
     for phi in PHI:
         run_dir = sweep_dir / f"phi{phi:g}"
         summary = json.loads((run_dir / "analysis" / "summary.json").read_text())
@@ -389,14 +387,14 @@ def test_extend_runs_points_without_a_diffusive_window_on_and_a_rerun_does_nothi
     sweep_config = sweep_dir / "configs" / "phi0.5.toml"
     assert tomllib.loads(sweep_config.read_text())["run"]["t_total"] == 4.0  # the sweep's own
     longer = tmp_path / "phi0.5_t8.toml"
-    raw = tomllib.loads(sweep_config.read_text())
-    longer.write_text(tomli_w.dumps({**raw, "run": {**raw["run"], "t_total": 8.0}}))
+    point = tomllib.loads(sweep_config.read_text())
+    longer.write_text(tomli_w.dumps({**point, "run": {**point["run"], "t_total": 8.0}}))
     assert execute(longer, tmp_path / "direct", quiet=True, model_factory=far_field_model) == 0
     a, b = (read_trajectory(d / TRAJECTORY) for d in (sweep_dir / "phi0.5", tmp_path / "direct"))
     np.testing.assert_array_equal(a.positions, b.positions)
     np.testing.assert_array_equal(a.contacts.bin, b.contacts.bin)
     before = point_files(sweep_dir)
-    assert run_sweep(path, sweep_dir, **kw).count("skipped") == 3
+    assert sweep_on(cluster, raw, sweep_dir, path).count("skipped") == 3
     assert point_files(sweep_dir) == before
     # the extended points stay readable and are analysed again under the same [extend]
     assert run_sweep(path, sweep_dir, quiet=True, analyze_only=True).count("done") == 3
