@@ -159,6 +159,23 @@ def test_a_point_being_extended_is_not_exported_over_its_last_results(partial_sw
     assert {p: p.read_bytes() for p in (dest / "phi0.3").rglob("*") if p.is_file()} == before
 
 
+def test_the_report_gives_each_point_the_length_it_was_run_to(partial_sweep, tmp_path):
+    """An extended point ran past the sweep file's t_total: its row says so, and run.t_total is
+    not listed among the keys shared by every point."""
+    import shutil
+
+    sweep_dir = tmp_path / "sweep"
+    shutil.copytree(partial_sweep, sweep_dir)
+    config = sweep_dir / CONFIGS / "phi0.3.toml"
+    config.write_text(config.read_text().replace("t_total = 4.0", "t_total = 6.0"))
+    run_point(config, sweep_dir / "phi0.3", model)  # extended from 4 to 6 a/U0, analysed again
+    assert main(["report", str(sweep_dir)]) == 0
+    text = (sweep_dir / "report" / "report.md").read_text()
+    assert "| run.t_total |" not in text
+    assert load_sweep(sweep_dir / SWEEP_FILE).points[1].config.run.t_total == 4.0
+    assert "| phi0.3 | 0.3 | 160 |" in text and "| 3 | 6 | " in text
+
+
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 SHIPPED_SWEEPS = sorted(str(p.parent.relative_to(RESULTS)) for p in RESULTS.rglob(SWEEP_FILE))
 

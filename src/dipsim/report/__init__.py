@@ -73,7 +73,9 @@ def _parameters(sweep: Sweep, results: list[PointResult], missing) -> list[str]:
         [f"{table}.{key}", f"{value}"]
         for table, values in c.items()
         for key, value in values.items()
-        if key not in swept and not (table == "system" and key in per_point)
+        if key not in swept
+        and not (table == "system" and key in per_point)
+        and (table, key) != ("run", "t_total")  # per point: a run may have been extended
     ]
     lines += markdown_table(["key (shared by every point)", "value"], fixed)
     lines += ["", "Swept: " + "; ".join(f"{k} = {list(v)}" for k, v in sweep.axes.items())]
@@ -86,9 +88,19 @@ def _parameters(sweep: Sweep, results: list[PointResult], missing) -> list[str]:
         a = r.summary.get("provenance", {}).get("analysis", {})
         rows.append(
             [r.point.name, f"{s.volume_fraction:.6g}", str(s.n_particles), f"{s.box_length:.6g}"]
-            + [str(s.seed), str(a.get("steady_frames", "?")), str(a.get("t_discard_used", "?"))]
+            + [str(s.seed), f"{_run_length(r):g}", str(a.get("steady_frames", "?"))]
+            + [str(a.get("t_discard_used", "?"))]
         )
-    header = ["run", "phi", "N", "L (a)", "seed", "steady frames", "t_discard (a/U0)"]
+    header = [
+        "run",
+        "phi",
+        "N",
+        "L (a)",
+        "seed",
+        "t_total (a/U0)",
+        "steady frames",
+        "t_discard (a/U0)",
+    ]
     lines += markdown_table(header, rows)
     if missing:
         lines += ["", "Points without results (left out of every figure):", ""]
@@ -96,12 +108,21 @@ def _parameters(sweep: Sweep, results: list[PointResult], missing) -> list[str]:
     return lines
 
 
+def _run_length(r: PointResult) -> float:
+    """The run's t_total as analysed (its run directory's config, which an extension raises
+    above the sweep file's); summaries older than provenance.run_config: the sweep's."""
+    run_config = r.summary.get("provenance", {}).get("run_config")
+    return run_config["run"]["t_total"] if run_config else r.point.config.run.t_total
+
+
 def _versions(results: list[PointResult]) -> list[str]:
     runs = set()
     for r in results:
         run = r.summary.get("provenance", {}).get("run", {})
         runs.add(f"{run.get('dipsim_version', '?')} (commit {run.get('git_commit') or 'unknown'})")
-    return [f"- report: {version_string()}", f"- runs made with dipsim {', '.join(sorted(runs))}"]
+    started = f"- runs started with dipsim {', '.join(sorted(runs))}"
+    started += " (resumed or extended by the commits in each log.txt)"
+    return [f"- report: {version_string()}", started]
 
 
 def build_report(sweep_dir, out=None) -> Path:
