@@ -23,7 +23,7 @@ from pathlib import Path
 
 from series_table import _pm
 
-from dipsim.config import parse_config
+from dipsim.analysis.run import analysed_config
 from dipsim.layout import ANALYSIS_DIR, SUMMARY_FILE
 from dipsim.sweep import load_sweep
 
@@ -64,7 +64,7 @@ def rows(sweep_dir: Path):
         if not path.is_file():
             continue
         s = json.loads(path.read_text())
-        cfg = parse_config(s["provenance"]["run"]["config"])  # defaults for older summaries
+        cfg = analysed_config(s)  # an extended run's t_total; defaults for older summaries
         sysc, phys, run = cfg.system, cfg.physics, cfg.run
         by = s["contacts_by_definition"]
         onset = by["onset"]

@@ -322,6 +322,7 @@ def test_longer_sweep_file_extends_its_finished_points(reference, cluster, tmp_p
     been run to the new length from the start, and is analysed again over the longer run."""
     import shutil
 
+    from dipsim.analysis.run import analysed_config
     from dipsim.rundir import execute
 
     sweep_dir = tmp_path / "tiny"
@@ -340,6 +341,9 @@ def test_longer_sweep_file_extends_its_finished_points(reference, cluster, tmp_p
     summary = json.loads((sweep_dir / "phi0.3" / "analysis" / "summary.json").read_text())
     assert summary["provenance"]["run_config"]["run"]["t_total"] == 5.0
     assert summary["provenance"]["run"]["config"]["run"]["t_total"] == 4.0  # as it started
+    assert analysed_config(summary).run.t_total == 5.0
+    del summary["provenance"]["run_config"]  # a summary from before run_config was recorded
+    assert analysed_config(summary).run.t_total == 4.0
     assert summary["provenance"]["analysis"]["steady_steps"] == 200  # (5 - 1) / 0.02
     assert "extending: run.t_total 4 -> 5 a/U0" in (sweep_dir / "phi0.3" / LOG).read_text()
     shorter = {**TINY, "run": {**TINY["run"], "t_total": 3.0}}

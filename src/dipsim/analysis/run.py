@@ -19,7 +19,7 @@ import numpy as np
 
 from dipsim.analysis.curves import curve_arrays
 from dipsim.analysis.summary import AnalysisParameters, summarize
-from dipsim.config import load_config
+from dipsim.config import RunConfig, load_config, parse_config
 from dipsim.errors import InputError
 from dipsim.layout import (
     ANALYSIS_DIR,
@@ -80,6 +80,14 @@ def _figures(results, out: Path) -> None:
         save("occupancy.png", lambda ax: occ.plot(ax, 15.0))
     save("number_fluctuations.png", occ.plot_fluctuations)
     save("contact_angles.png", results["contact_angles"].plot)
+
+
+def analysed_config(summary: dict) -> RunConfig:
+    """The run configuration a summary was made from: ``provenance.run_config`` (the run
+    directory's, with an extended run's longer t_total), else, for summaries before it, the
+    one the trajectory started with (``provenance.run.config``)."""
+    provenance = summary["provenance"]
+    return parse_config(provenance.get("run_config") or provenance["run"]["config"])
 
 
 def run_analysis(run_dir, params: AnalysisParameters | None = None, figures: bool = True):

@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from dipsim.analysis.run import analysed_config
 from dipsim.layout import REPORT_DIR, REPORT_FILE, atomic_write, replacing
 from dipsim.plotting import save_figure
 from dipsim.provenance import version_string
@@ -86,9 +87,10 @@ def _parameters(sweep: Sweep, results: list[PointResult], missing) -> list[str]:
     for r in results:
         s = r.point.config.system
         a = r.summary.get("provenance", {}).get("analysis", {})
+        t_total = analysed_config(r.summary).run.t_total  # above the sweep's if extended
         rows.append(
             [r.point.name, f"{s.volume_fraction:.6g}", str(s.n_particles), f"{s.box_length:.6g}"]
-            + [str(s.seed), f"{_run_length(r):g}", str(a.get("steady_frames", "?"))]
+            + [str(s.seed), f"{t_total:g}", str(a.get("steady_frames", "?"))]
             + [str(a.get("t_discard_used", "?"))]
         )
     header = [
@@ -106,13 +108,6 @@ def _parameters(sweep: Sweep, results: list[PointResult], missing) -> list[str]:
         lines += ["", "Points without results (left out of every figure):", ""]
         lines += [f"- `{name}`: {why}" for name, why in missing]
     return lines
-
-
-def _run_length(r: PointResult) -> float:
-    """The run's t_total as analysed (its run directory's config, which an extension raises
-    above the sweep file's); summaries older than provenance.run_config: the sweep's."""
-    run_config = r.summary.get("provenance", {}).get("run_config")
-    return run_config["run"]["t_total"] if run_config else r.point.config.run.t_total
 
 
 def _versions(results: list[PointResult]) -> list[str]:
