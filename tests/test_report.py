@@ -3,6 +3,7 @@ functions, and a report of a partly finished sweep (one point run in-process, st
 
 import math
 import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -142,8 +143,6 @@ def test_exported_results_redraw_the_report_without_trajectories(partial_sweep, 
 
 def test_a_point_being_extended_is_not_exported_over_its_last_results(partial_sweep, tmp_path):
     """Its config.toml already has the longer t_total, its summary not yet: dest keeps both."""
-    import shutil
-
     sweep_dir = tmp_path / "sweep"
     shutil.copytree(partial_sweep, sweep_dir)
     dest = tmp_path / "results"
@@ -162,8 +161,6 @@ def test_a_point_being_extended_is_not_exported_over_its_last_results(partial_sw
 def test_the_report_gives_each_point_the_length_it_was_run_to(partial_sweep, tmp_path):
     """An extended point ran past the sweep file's t_total: its row says so, and run.t_total is
     not listed among the keys shared by every point."""
-    import shutil
-
     sweep_dir = tmp_path / "sweep"
     shutil.copytree(partial_sweep, sweep_dir)
     config = sweep_dir / CONFIGS / "phi0.3.toml"
