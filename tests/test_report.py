@@ -192,5 +192,10 @@ def test_shipped_results_redraw_their_report(shipped, tmp_path):
     text = build_report(folder, tmp_path).read_text()
     assert (tmp_path / "fig1_snapshots.png").stat().st_size > 5000
     assert not list(folder.rglob("*.gsd"))
-    for r in results:
-        assert f"| {r.point.name} |" in text
+    lines = text.splitlines()
+    start = lines.index(next(x for x in lines if x.startswith("| run | phi |") and "t_total" in x))
+    runs = [[c.strip() for c in x.strip("|").split("|")] for x in lines[start + 2 :]]
+    runs = runs[: next((i for i, r in enumerate(runs) if len(r) < 8), len(runs))]
+    assert sorted(r[0] for r in runs) == sorted(r.point.name for r in results)
+    phis = [float(r[1]) for r in runs]
+    assert phis == sorted(phis)  # the runs table is in phi order, like the figures

@@ -84,7 +84,8 @@ def _parameters(sweep: Sweep, results: list[PointResult], missing) -> list[str]:
         lines.append(f"Analysis parameters: {sweep.analysis}")
     lines.append("")
     rows = []
-    for r in results:
+    # by phi, like the figures and the other tables (stable: sweep-file order within a phi)
+    for r in sorted(results, key=lambda r: r.point.config.system.volume_fraction):
         s = r.point.config.system
         a = r.summary.get("provenance", {}).get("analysis", {})
         t_total = analysed_config(r.summary).run.t_total  # above the sweep's if extended
