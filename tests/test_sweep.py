@@ -102,6 +102,13 @@ def dying_model(config):
     return _Dying(model, DEATH_AT[attempt]) if attempt < len(DEATH_AT) else model
 
 
+def two_thread_model(config, nthreads=1):
+    """far_field_model, refusing any thread count but 2 (the sweep's --threads reaches it)."""
+    if nthreads != 2:
+        raise RuntimeError(f"stand-in built with nthreads = {nthreads}, not 2")
+    return far_field_model(config)
+
+
 def failing_model(config):
     """far_field_model, except that it raises at phi > 0.4."""
     if config.system.volume_fraction > 0.4:
@@ -558,6 +565,7 @@ def test_bad_options_and_directories_exit_2_and_touch_nothing(tmp_path, capsys):
     fresh = ["--out", str(tmp_path / "fresh")]
     cases = [
         ([*fresh, "--workers", "0"], "--workers: must be >= 1"),
+        ([*fresh, "--threads", "0"], "--threads: must be a positive integer"),
         ([*fresh, "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "--workers: sizes"),
         ([*fresh, "--scheduler", str(tmp_path / "s.json")], "scheduler file"),
         (["--out", str(used)], "is not empty and holds no sweep.toml"),
@@ -575,6 +583,19 @@ def test_bad_options_and_directories_exit_2_and_touch_nothing(tmp_path, capsys):
     assert sorted(p.name for p in used.iterdir()) == ["notes.txt"]
     assert sorted(p.name for p in other.iterdir()) == ["phi0.3", SWEEP_FILE]
     assert (other / SWEEP_FILE).read_text() == load_sweep(path).to_toml()
+
+
+def test_threads_reach_every_point_and_size_the_local_cluster(reference, tmp_path, monkeypatch):
+    """--threads N: each point's model gets N far-field threads (the stand-in refuses any other
+    count), its trajectory and analysis as with one thread; a local cluster gets a worker per N
+    cores, at most one per pending point."""
+    path = write_sweep(tmp_path / "tiny.toml", TINY)
+    result = run_sweep(path, tmp_path / "tiny", model_factory=two_thread_model, threads=2)
+    assert [o.status for o in result.outcomes] == ["done"] * 3, result.outcomes
+    assert_same_points(result.directory, reference.directory)
+    monkeypatch.setattr(dipsim.sweep, "local_cores", lambda: 16)
+    assert [dipsim.sweep.local_workers(13, t) for t in (1, 2, 3, 16, 32)] == [13, 8, 5, 1, 1]
+    assert dipsim.sweep.local_workers(1, 1) == 1
 
 
 def test_points_are_the_product_of_the_swept_lists(tmp_path):

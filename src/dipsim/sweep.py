@@ -45,15 +45,18 @@ trajectory; done points are skipped, interrupted ones resume from their checkpoi
 (:func:`dipsim.rundir.execute`), finished ones are extended when the sweep file's run.t_total
 has grown (and nothing else changed), finished but unanalysed ones are only analysed
 (``--analyze-only`` analyses every finished point again and runs nothing). Each pending
-point is one dask task (run, then analyse) on a ``LocalCluster`` of one single-threaded worker
-process per core, or on an existing cluster (``scheduler``: its address, or a scheduler file
-``*.json`` written by ``dask scheduler --scheduler-file``). A worker that dies takes its task
-with it and dask reschedules it on another worker, where it resumes from the last checkpoint; a
-per-point file lock keeps two copies of a task from ever writing the same run directory at once.
+point is one dask task (run, then analyse) on a ``LocalCluster`` of one worker process per
+``threads`` cores (at most one per pending point), or on an existing cluster (``scheduler``: its
+address, or a scheduler file ``*.json`` written by ``dask scheduler --scheduler-file``). A
+worker that dies takes its task with it and dask reschedules it on another worker, where it
+resumes from the last checkpoint; a per-point file lock keeps two copies of a task from ever
+writing the same run directory at once.
 A point whose task raises is reported with its error and does not stop the others.
 ``model_factory(config)`` builds the velocity model of each run (default: the production model,
-:func:`dipsim.rundir.default_model`); it is pickled to the workers, so it must be a module-level
-function that the worker processes can import.
+:func:`dipsim.rundir.default_model`), called as ``model_factory(config, nthreads=threads)`` when
+``threads`` > 1 (the far field's threads per point: the trajectories are bitwise the same for
+any count); it is pickled to the workers, so it must be a module-level function that the worker
+processes can import.
 """
 
 from __future__ import annotations
@@ -61,6 +64,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import fcntl
+import functools
 import itertools
 import json
 import logging
@@ -447,6 +451,11 @@ def export_results(sweep_dir, dest) -> list[str]:
     return done
 
 
+def local_workers(n_tasks: int, threads: int = 1) -> int:
+    """Worker processes of a local cluster: one per ``threads`` cores, at most one per task."""
+    return max(1, min(local_cores() // threads, n_tasks))
+
+
 def local_cores() -> int:
     """Cores this process may use (the CPU affinity mask: Slurm and taskset respected)."""
     try:
@@ -456,7 +465,7 @@ def local_cores() -> int:
 
 
 @contextlib.contextmanager
-def _client(scheduler: str | None, workers: int | None, n_tasks: int):
+def _client(scheduler: str | None, workers: int | None, n_tasks: int, threads: int = 1):
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -472,7 +481,7 @@ def _client(scheduler: str | None, workers: int | None, n_tasks: int):
         with client:
             yield client
         return
-    n = workers if workers is not None else max(1, min(local_cores(), n_tasks))
+    n = workers if workers is not None else local_workers(n_tasks, threads)
     with (
         LocalCluster(
             n_workers=n,
@@ -528,13 +537,15 @@ def run_sweep(
     model_factory=default_model,
     quiet: bool = False,
     analyze_only: bool = False,
+    threads: int = 1,
 ) -> SweepResult:
     """``dipsim sweep``: run and analyse every pending point of a sweep file into ``out``.
 
     ``out`` defaults to ./<sweep file stem>. Bad input (the sweep file, a run directory holding
     another configuration, the options) raises InputError before anything is written. The
     outcomes are also written to SWEEP_DIR/status.json. ``analyze_only``: analyse every finished
-    point again in this process (:func:`reanalyse`), run nothing.
+    point again in this process (:func:`reanalyse`), run nothing. ``threads``: far-field threads
+    of each point (module doc).
     """
     sweep = load_sweep(sweep_path)
     out = (Path(out) if out is not None else Path.cwd() / Path(sweep_path).stem).resolve()
@@ -542,6 +553,10 @@ def run_sweep(
         raise InputError("--workers: sizes the local cluster; not allowed with --scheduler")
     if workers is not None and workers < 1:
         raise InputError(f"--workers: must be >= 1, got {workers}")
+    if threads < 1:
+        raise InputError(f"--threads: must be a positive integer, got {threads}")
+    if threads > 1:
+        model_factory = functools.partial(model_factory, nthreads=threads)
     _check_out(out, sweep)
     if analyze_only:
         return reanalyse(sweep, out, quiet)
@@ -561,7 +576,8 @@ def run_sweep(
     pending = [p for p in sweep.points if states[p.name] not in ("done", "damaged")]
     with contextlib.ExitStack() as stack:
         # connect (or start the local cluster) first: a bad --scheduler writes nothing
-        client = stack.enter_context(_client(scheduler, workers, len(pending))) if pending else None
+        cluster = _client(scheduler, workers, len(pending), threads) if pending else None
+        client = stack.enter_context(cluster) if cluster is not None else None
         out.mkdir(parents=True, exist_ok=True)
         atomic_write(out / SWEEP_FILE, sweep.to_toml().encode())
         (out / CONFIGS).mkdir(exist_ok=True)

@@ -25,6 +25,14 @@ def configure(parser):
         metavar="N",
         help="worker processes of the local cluster (default: one per core, at most one per run)",
     )
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        metavar="N",
+        help="far-field threads of each point (default 1; the local cluster then has one worker "
+        "per N cores; the trajectories are bitwise the same for any N)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument(
         "--analyze-only",
@@ -43,6 +51,7 @@ def run(args) -> int:
         workers=args.workers,
         quiet=args.quiet,
         analyze_only=args.analyze_only,
+        threads=args.threads,
     )
     done, skipped = ("analysed", "not finished") if args.analyze_only else ("run", "already done")
     print(
