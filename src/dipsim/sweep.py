@@ -63,6 +63,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import ctypes
 import fcntl
 import functools
 import itertools
@@ -402,12 +403,36 @@ def _locked(path: Path, wait: bool = True):
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc mallopt parameters (malloc.h)
+
+
+def steady_heap() -> bool:
+    """Keep freed arrays in this process's heap (glibc; elsewhere there is nothing to undo:
+    False).
+
+    dask's nanny starts its workers with MALLOC_TRIM_THRESHOLD_=65536, and any explicit malloc
+    threshold stops glibc from raising its mmap threshold (128 KiB) as memory is freed: every
+    temporary array of a step above that size is then mapped, page-faulted in and unmapped
+    again (N = 1000: ~1400 page faults per step, steps 1.4-1.7x slower; docs/benchmarks.md).
+    Fixed thresholds at glibc's own dynamic maximum (mmap 32 MiB, trim 64 MiB) give the
+    worker the heap of a plain process."""
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+    except OSError:
+        return False
+    return bool(
+        libc.mallopt(_M_MMAP_THRESHOLD, 32 << 20) and libc.mallopt(_M_TRIM_THRESHOLD, 64 << 20)
+    )
+
+
 def run_point(
     config_path, run_dir, model_factory=default_model, params=None, max_t_total=None
 ) -> float:
     """Run (or resume) one point and analyse it, then extend it while its MSD has no diffusive
-    window and ``max_t_total`` allows (module doc); the dask task. Returns its wall seconds."""
+    window and ``max_t_total`` allows (module doc); the dask task, in a :func:`steady_heap`.
+    Returns its wall seconds."""
     t0 = time.monotonic()
+    steady_heap()
     config_path, run_dir = Path(config_path), Path(run_dir)
     with _locked(config_path.with_suffix(".lock")):
         config = point_config(run_dir, load_config(config_path), max_t_total)
