@@ -451,8 +451,8 @@ EXPORTED = ("config.toml", "log.txt", f"{ANALYSIS_DIR}/summary.json", f"{ANALYSI
 
 
 def export_results(sweep_dir, dest) -> list[str]:
-    """Copy a sweep's small results to ``dest``: sweep.toml, status.json, configs/, and per
-    analysed point its config, log (wall time) and analysis/summary.json + curves.npz (no
+    """Copy a sweep's small results to ``dest``: sweep.toml, status.json and per analysed
+    point its config, log (wall time) and analysis/summary.json + curves.npz (no
     trajectories, no checkpoints), so that ``dipsim report DEST`` redraws every figure. Files
     already in ``dest`` are replaced, except those of a point whose analysis is older than its
     trajectory (being extended or rerun: its config would not match its summary); returns the
