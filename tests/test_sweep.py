@@ -694,6 +694,21 @@ def test_run_and_physics_keys_can_be_swept_and_make_series():
         parse_sweep({**raw, "run": {"dt": 0.01}})
 
 
+def test_far_field_tolerance_can_be_swept():
+    """physics.tolerance is a swept key (the tolerance study): each point runs at its own."""
+    raw = {
+        "sweep": {"volume_fraction": [0.1], "tolerance": [1e-6, 1e-3]},
+        "system": {"box_length": 20.0, "seed": 1},
+        "run": {"t_total": 10.0, "t_discard": 2.0},
+    }
+    sweep = parse_sweep(raw)
+    assert [p.name for p in sweep.points] == ["phi0.1_tol1e-06", "phi0.1_tol0.001"]
+    assert [p.config.physics.tolerance for p in sweep.points] == [1e-6, 1e-3]
+    assert sweep.series_keys == ("tolerance",)
+    with pytest.raises(InputError, match=r"^physics.tolerance: swept in \[sweep\]"):
+        parse_sweep({**raw, "physics": {"tolerance": 1e-5}})
+
+
 def test_every_example_file_is_valid():
     """Each file in examples/ parses: a sweep file (it has [sweep]) or a run configuration."""
     import tomllib

@@ -9,7 +9,8 @@ by :mod:`dipsim.config`) plus a ``[sweep]`` table with the values to sweep and a
     seed = [1, 2]                        # optional (else system.seed, one value)
     n_particles = [500, 1000]            # optional; or box_length = [...], not both
     dt = [0.01, 0.02]                    # optional: run.dt; also physics.contact_distance,
-                                         #   physics.near_field_cutoff, physics.excluded_volume
+                                         #   physics.near_field_cutoff, physics.excluded_volume,
+                                         #   physics.tolerance
     [analysis]
     msd_max_lag_fraction = 0.1           # optional: msd_max_lag_fraction, msd_slope_tolerance,
                                          #           msd_window = [t1, t2]
@@ -112,6 +113,7 @@ SWEPT = {
     "contact_distance": ("physics", "dc", float),
     "near_field_cutoff": ("physics", "rnf", float),
     "excluded_volume": ("physics", "ev", str),
+    "tolerance": ("physics", "tol", float),
     "seed": ("system", "seed", int),
 }
 REPLICA_KEYS = ("volume_fraction", "seed")  # the other swept keys make separate series
