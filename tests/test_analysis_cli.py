@@ -132,6 +132,64 @@ def test_analyze_writes_summary_and_figures(run_dir, capsys):
         assert abs(entry["value"] - want) < 4 * entry["error"] + 1e-3, (q, entry, want)
 
 
+def test_sign_fractions_follow_the_zero_angle_of_the_synthetic_contacts(run_dir):
+    """f by the sign of U_r: the synthetic onsets have R uniform on [1.99, 2.005] and Theta
+    uniform on [0, pi/2] (dipsim.analysis.synthetic), shell pairs of uniform positions have R
+    with density 3 R^2 / r_s^3 and isotropic directions, approach pairs are uniform in the cube
+    outside R = 4; each is repulsive above the zero angle Theta_0(R) of U_r (found by root
+    finding; R < 2.001 as at 2.001), so f is an average of Theta_0 over the known law."""
+    from scipy.optimize import brentq
+
+    from dipsim.analysis.contacts import SIGN_DEFINITIONS
+    from dipsim.pair.table import R_MIN, radial_velocity
+
+    def theta0(R):
+        u = lambda t: float(radial_velocity(max(R, R_MIN), t))  # noqa: E731
+        return brentq(u, 0.0, 0.5 * np.pi, xtol=1e-12)
+
+    assert main(["analyze", str(run_dir), "--no-figures"]) == 0
+    by = json.loads((run_dir / "analysis" / "summary.json").read_text())["contacts_by_definition"]
+    assert set(SIGN_DEFINITIONS) == {k for k in by if "repulsive_fraction_by_sign" in by[k]}
+    mid = lambda a, b, n=200: a + (b - a) * (np.arange(n) + 0.5) / n  # noqa: E731 midpoint rule
+    R = mid(2.001, 2.005)
+    mean_theta0 = (11 * theta0(2.0) + 4 * np.mean([theta0(r) for r in R])) / 15
+    r_s = by["shell"]["shell_distance"]
+    R = mid(R_MIN, r_s)
+    shell = (R_MIN / r_s) ** 3 * np.cos(theta0(2.0)) + np.mean(
+        3 * R**2 / r_s**3 * np.cos([theta0(r) for r in R])
+    ) * (r_s - R_MIN)
+    # approach: brute force, each onset's pair walked back frame by frame to R >= 4 (a pair
+    # inside 4a at the frame before its onset is found near R = 4, not uniform in the cube)
+    traj = read_trajectory(run_dir / "trajectory.gsd")
+    on = traj.contacts.onsets  # all of them: the synthetic contacts are stationary
+    k = np.searchsorted(traj.step, on.step) - 1
+    x = traj.positions.astype(np.float64)
+    sep = np.full((len(k), 3), np.nan)
+    todo = k >= 0
+    while todo.any():
+        d = x[k[todo], on.i[todo]] - x[k[todo], on.j[todo]]
+        d -= L * np.round(d / L)
+        done = np.linalg.norm(d, axis=1) >= 4.0
+        sep[np.flatnonzero(todo)[done]] = d[done]
+        k[todo] -= 1
+        todo[np.flatnonzero(todo)[done]] = False
+        todo &= k >= 0
+    found = np.isfinite(sep[:, 0])
+    r = np.linalg.norm(sep[found], axis=1)
+    nodes = np.linspace(4.0, np.sqrt(3) * L / 2, 40)  # Theta_0 varies by 0.004 pi over them
+    zero = np.interp(r, nodes, [theta0(x) for x in nodes])
+    approach = np.mean(np.arccos(np.abs(sep[found, 2]) / r) >= zero)
+    want = {"onset": 1 - 2 * mean_theta0 / np.pi, "shell": shell, "approach": approach}
+    for definition, f in want.items():
+        entry = by[definition]["repulsive_fraction_by_sign"]
+        assert abs(entry["value"] - f) < 4 * entry["error"] + 2e-3, (definition, entry, f)
+        assert entry["units"] == "1"
+    # the Theta_c entries are unchanged beside them
+    assert by["onset"]["repulsive_fraction_by_theta_c"]["0.11"]["value"] == pytest.approx(
+        by["onset"]["repulsive_fraction"]["value"], rel=1e-12
+    )
+
+
 def test_ballistic_window_is_flagged(run_dir, capsys):
     # longest lag 0.001 x 58 a/U0 = 0.06 < tau = 0.2: the MSD is still ballistic there
     assert main(["analyze", str(run_dir), "--no-figures", "--max-lag-fraction", "0.001"]) == 0

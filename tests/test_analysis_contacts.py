@@ -1,9 +1,16 @@
-"""Contact statistics: classification at Theta_c, per-step counts with empty steps, errors."""
+"""Contact statistics: classification at Theta_c and by the sign of U_r, per-step counts with
+empty steps, errors."""
 
 import numpy as np
 import pytest
+from scipy.optimize import brentq
 
-from dipsim.analysis.contacts import THETA_C, ContactStatistics, is_attractive
+from dipsim.analysis.contacts import (
+    THETA_C,
+    ContactStatistics,
+    is_attractive,
+    is_attractive_by_sign,
+)
 from dipsim.contact_log import ANGLE_EDGES, ContactLog
 from dipsim.errors import InputError
 
@@ -125,11 +132,13 @@ def test_shell_contacts_equal_brute_force(rng):
 
     L = 12.0
     x = rng.uniform(0, L, (3, 150, 3))
-    frame, theta = shell_contacts(x, L, 2.5)
+    frame, theta, R = shell_contacts(x, L, 2.5)
     for k in range(3):
         _, _, dx = brute_pairs(x[k], L, 2.5)
         want = np.arccos(np.abs(dx[:, 2]) / np.linalg.norm(dx, axis=1))
         np.testing.assert_allclose(np.sort(theta[frame == k]), np.sort(want), rtol=1e-12)
+        want_R = np.sort(np.linalg.norm(dx, axis=1))
+        np.testing.assert_allclose(np.sort(R[frame == k]), want_R, rtol=1e-12)
     s = ContactStatistics(definition="shell").compute_shell(x, L, 2.5)
     assert s.n_contacts == len(theta) and s.n_steps == 3
 
@@ -163,7 +172,7 @@ def _approaching_pair(theta0, L, start, n_frames=30, r0=5.1, speed=0.2):
 
 
 def test_approach_angle_is_the_angle_when_the_pair_was_last_far_apart():
-    from dipsim.analysis.contacts import approach_angles
+    from dipsim.analysis.contacts import approach_angles, approach_pairs
     from dipsim.contact_log import Contacts
 
     L, theta0 = 20.0, 0.3
@@ -179,6 +188,11 @@ def test_approach_angle_is_the_angle_when_the_pair_was_last_far_apart():
     )
     far_pair = approach_angles(onsets, steps, x, L, r_far=4.0, max_frames=50)
     assert far_pair[0] == pytest.approx(theta0, abs=1e-12)  # from frame last_far
+    R, theta = approach_pairs(onsets, steps, x, L, r_far=4.0, max_frames=50)
+    np.testing.assert_array_equal(theta, far_pair, strict=True)
+    # the separation in that frame (float32 positions: ~1e-6 a), 10 for the far-away sphere
+    np.testing.assert_allclose(R[:2], [r[last_far], 0.5 * L], rtol=1e-5)
+    assert np.isnan(R[2])
     # sphere 2 is 10 apart at every frame: its angle is that of the frame before the onset
     assert far_pair[1] == pytest.approx(0.5 * np.pi)
     assert np.isnan(far_pair[2])  # no frame before the onset
@@ -197,3 +211,57 @@ def test_approach_definition_counts_onsets_by_their_approach_angle():
     assert s.repulsive_fraction == pytest.approx(1.0 / 3.0)
     with pytest.raises(InputError, match="compute_approach"):
         ContactStatistics(definition="approach").compute(_contacts([1], [0], [1], [0.1]), 0, 1, 4)
+
+
+def zero_angle(R, mechanism="dip"):
+    """Theta where U_r(R, Theta) changes sign, by root finding on the exact radial velocity
+    (independent of the classification's direct sign test)."""
+    from dipsim.pair.table import radial_velocity
+
+    return brentq(lambda t: float(radial_velocity(R, t, mechanism)), 0.0, 0.5 * np.pi, xtol=1e-14)
+
+
+@pytest.mark.parametrize("mechanism", ["dip", "icep", "dep"])
+@pytest.mark.parametrize("R", [2.001, 2.005, 2.02, 2.075, 3.0, 4.0, 10.0])
+def test_sign_classification_changes_at_the_zero_of_the_radial_velocity(R, mechanism):
+    """Contacts on either side of U_r = 0: attractive below the zero angle (pairs aligned with
+    the field approach), repulsive above it, at every R and mechanism."""
+    t0 = zero_angle(R, mechanism)
+    theta = np.array([0.0, t0 - 1e-6, t0 + 1e-6, 0.5 * np.pi])  # 1e-6 rad >> brentq's 1e-14
+    got = is_attractive_by_sign(np.full(4, R), theta, mechanism)
+    np.testing.assert_array_equal(got, [True, True, False, False])
+
+
+def test_far_field_sign_change_is_at_cos2_one_third():
+    """Far apart the pair functions are the dipole's, A = -3 B (the O(r^-2) term; O(r^-4)
+    corrections shift the zero by ~1e-6 rad at R = 1000): U_r = 0 at cos^2 Theta = -B/A = 1/3."""
+    t0 = np.arccos(np.sqrt(1.0 / 3.0))
+    for mechanism in ("dip", "dep"):
+        got = is_attractive_by_sign([1000.0] * 2, [t0 - 1e-4, t0 + 1e-4], mechanism)
+        np.testing.assert_array_equal(got, [True, False])
+
+
+def test_sign_classification_is_not_a_fixed_angle_and_overlaps_take_the_table_end():
+    """The zero angle moves with R (0.065 pi at 2.001, 0.204 pi at 2.075, docs/contacts.md);
+    pairs closer than 2a (schemes soft and none) are classified as at R = 2.001, where the
+    engine's near field takes them."""
+    theta = 0.15 * np.pi  # between the zero angles at 2.005 and 2.075
+    assert zero_angle(2.005) < theta < zero_angle(2.075)
+    np.testing.assert_array_equal(
+        is_attractive_by_sign([2.005, 2.075], [theta, theta], "dip"), [False, True]
+    )
+    t0 = zero_angle(2.001)
+    np.testing.assert_array_equal(
+        is_attractive_by_sign([1.9, 1.9], [t0 - 1e-6, t0 + 1e-6], "dip"), [True, False]
+    )
+    assert zero_angle(2.005, "dep") > theta > zero_angle(2.005, "dip")  # the run's mechanism
+    np.testing.assert_array_equal(is_attractive_by_sign([2.005], [theta], "dep"), [True])
+
+
+def test_from_events_counts_each_step_and_its_attractive_contacts():
+    s = ContactStatistics(definition="onset").from_events(
+        [0, 0, 3, 4], [True, False, False, True], 5, 10
+    )
+    assert s.n_steps == 5 and s.n_contacts == 4
+    assert s.per_step["attractive"] == pytest.approx(2 / 5)
+    assert s.repulsive_fraction == pytest.approx(0.5)

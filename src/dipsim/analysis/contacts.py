@@ -19,6 +19,15 @@ which a contact happens", which reads three ways (DEFINITIONS):
   "Theta_c = 0.11 pi at which R/a = 2.075": an isolated pair released at Theta_0 = 0.11 pi comes
   closest at R = 2.068 (from R_0 = 4) to 2.077 (from R_0 = 6) under the exact pair ODE.
 
+The pair's own sign (:func:`is_attractive_by_sign`) classifies without a threshold angle: a
+contact is attractive where the exact isolated-pair radial velocity U_r(R, Theta) = 2 (A(R)
+cos^2 Theta + B(R)) at its separation and angle is negative, repulsive where it is >= 0 (the
+zero, again of measure zero, repulsive). Each definition reads (R, Theta) at one moment:
+``onset`` the onset's R and Theta (before correction), ``shell`` the pair in the frame,
+``approach`` the pair in the frame where it was last r_far apart (R >= r_far there, where the
+zero of U_r lies near the far-field cos^2 Theta = 1/3). ``per_step`` has no sign classification:
+its log keeps an angle class per contact per step, no R.
+
 Per step (per frame for ``shell``) s of the steady state, n_tot(s), n_att(s), n_rep(s) count
 contacts (onsets for ``onset``). Reported: the means of these series and the contacts per
 particle, 2 n / N (each contact touches two particles). The repulsive fraction is the ratio of
@@ -42,6 +51,7 @@ from dipsim.analysis.blocking import BlockAverage
 from dipsim.cell_list import neighbor_pairs
 from dipsim.contact_log import ANGLE_BIN, ANGLE_BINS, ANGLE_EDGES, ContactLog, bin_of_threshold
 from dipsim.errors import InputError
+from dipsim.pair.table import R_MIN, radial_velocity
 from dipsim.periodic_box import minimum_image
 
 THETA_C = 0.11 * np.pi
@@ -52,7 +62,16 @@ def is_attractive(theta, theta_c: float = THETA_C) -> np.ndarray:
     return np.asarray(theta) < theta_c
 
 
+def is_attractive_by_sign(R, theta, mechanism: str) -> np.ndarray:
+    """True where the isolated pair at (R, theta) approaches: U_r(R, theta) < 0 from the exact
+    pair table. Overlapping pairs (R < 2, schemes soft and none) take the table's end, as the
+    engine's near field does."""
+    R = np.maximum(np.asarray(R, np.float64), R_MIN)
+    return radial_velocity(R, theta, mechanism) < 0.0
+
+
 DEFINITIONS = ("per_step", "onset", "shell", "approach")
+SIGN_DEFINITIONS = ("onset", "shell", "approach")  # those with an R per contact
 
 
 def _check_theta_c(theta_c: float) -> float:
@@ -103,11 +122,8 @@ class ContactStatistics:
             )
         if self.definition == "onset":
             on = log.onsets.in_steps(first_step, last_step)
-            s = on.step - first_step - 1
             att = is_attractive(on.theta, self.theta_c)
-            total = np.bincount(s, minlength=n_steps).astype(np.float64)
-            attractive = np.bincount(s[att], minlength=n_steps).astype(np.float64)
-            return self.from_series(total, attractive, n_particles)
+            return self.from_events(on.step - first_step - 1, att, n_steps, n_particles)
         a, b = first_step - log.first_step, last_step - log.first_step
         total = np.asarray(log.count[a:b], np.float64)
         att = np.zeros(n_steps)
@@ -120,11 +136,9 @@ class ContactStatistics:
 
     def compute_shell(self, positions, box_length: float, r_shell: float) -> ContactStatistics:
         """``shell``: pairs closer than r_shell in each frame of positions (F, N, 3)."""
-        frame, theta = shell_contacts(positions, box_length, r_shell)
+        frame, theta, _ = shell_contacts(positions, box_length, r_shell)
         F, N = np.shape(positions)[:2]
-        total = np.bincount(frame, minlength=F).astype(np.float64)
-        att = np.bincount(frame[is_attractive(theta, self.theta_c)], minlength=F)
-        return self.from_series(total, att.astype(np.float64), N)
+        return self.from_events(frame, is_attractive(theta, self.theta_c), F, N)
 
     def compute_approach(
         self, step, theta_approach, first_step: int, last_step: int, n_particles: int
@@ -134,10 +148,16 @@ class ContactStatistics:
         step, theta = np.asarray(step, np.int64), np.asarray(theta_approach, np.float64)
         mine = (step > first_step) & (step <= last_step) & np.isfinite(theta)
         n_steps = int(last_step) - int(first_step)
-        s = step[mine] - first_step - 1
-        total = np.bincount(s, minlength=n_steps).astype(np.float64)
-        att = np.bincount(s[is_attractive(theta[mine], self.theta_c)], minlength=n_steps)
-        return self.from_series(total, att.astype(np.float64), n_particles)
+        att = is_attractive(theta[mine], self.theta_c)
+        return self.from_events(step[mine] - first_step - 1, att, n_steps, n_particles)
+
+    def from_events(self, index, attractive, n_steps: int, n_particles: int) -> ContactStatistics:
+        """The statistics of contacts at step (or frame) ``index`` in [0, n_steps), each
+        attractive or not (by Theta_c, or by :func:`is_attractive_by_sign`)."""
+        index, attractive = np.asarray(index, np.int64), np.asarray(attractive, bool)
+        total = np.bincount(index, minlength=n_steps).astype(np.float64)
+        att = np.bincount(index[attractive], minlength=n_steps).astype(np.float64)
+        return self.from_series(total, att, n_particles)
 
     def from_series(self, total, att, n_particles: int) -> ContactStatistics:
         """The statistics of per-step (or per-frame) counts of all and of attractive contacts."""
@@ -168,16 +188,17 @@ class ContactStatistics:
 
 
 def shell_contacts(positions, box_length: float, r_shell: float):
-    """(frame index, Theta) of every pair closer than r_shell in each frame (F, N, 3)."""
-    frames, angles = [], []
+    """(frame index, Theta, R) of every pair closer than r_shell in each frame (F, N, 3)."""
+    frames, angles, separations = [], [], []
     for k, x in enumerate(np.asarray(positions, np.float64)):
         _, _, dx = neighbor_pairs(x, box_length, r_shell)
         r = np.sqrt(np.einsum("kd,kd->k", dx, dx))
         angles.append(np.arccos(np.minimum(np.abs(dx[:, 2]) / r, 1.0)))
         frames.append(np.full(len(r), k, np.int64))
+        separations.append(r)
     if not frames:
-        return np.empty(0, np.int64), np.empty(0)
-    return np.concatenate(frames), np.concatenate(angles)
+        return np.empty(0, np.int64), np.empty(0), np.empty(0)
+    return np.concatenate(frames), np.concatenate(angles), np.concatenate(separations)
 
 
 def approach_angles(
@@ -188,9 +209,17 @@ def approach_angles(
 
     ``onsets`` has step, i, j (:class:`~dipsim.contact_log.Contacts`); ``frame_steps`` (F,) the
     step of each frame of ``positions`` (F, N, 3), increasing."""
+    return approach_pairs(onsets, frame_steps, positions, box_length, r_far, max_frames)[1]
+
+
+def approach_pairs(
+    onsets, frame_steps, positions, box_length: float, r_far: float, max_frames: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """(R, Theta) of each onset's pair in the frame :func:`approach_angles` finds (R >= r_far;
+    NaN, NaN if none): the state the sign classification reads."""
     frame_steps = np.asarray(frame_steps, np.int64)
     before = np.searchsorted(frame_steps, np.asarray(onsets.step, np.int64), side="left") - 1
-    theta = np.full(len(before), np.nan)
+    R, theta = np.full(len(before), np.nan), np.full(len(before), np.nan)
     _approach_kernel(
         before,
         np.asarray(onsets.i, np.int64),
@@ -199,14 +228,16 @@ def approach_angles(
         float(box_length),
         float(r_far),
         int(max_frames),
+        R,
         theta,
     )
-    return theta
+    return R, theta
 
 
 @njit(cache=True)
-def _approach_kernel(before, i, j, positions, L, r_far, max_frames, theta):
-    """Each event walks back from frame before[e] until its pair is r_far apart (theta[e])."""
+def _approach_kernel(before, i, j, positions, L, r_far, max_frames, R, theta):
+    """Each event walks back from frame before[e] until its pair is r_far apart (R[e],
+    theta[e])."""
     inv_l = 1.0 / L  # frames are float32: the separations are taken in float64
     for e in range(len(before)):
         k = before[e]
@@ -218,6 +249,7 @@ def _approach_kernel(before, i, j, positions, L, r_far, max_frames, theta):
             dz = minimum_image(np.float64(positions[k, i[e], 2]) - positions[k, j[e], 2], L, inv_l)
             r = np.sqrt(dx * dx + dy * dy + dz * dz)
             if r >= r_far:
+                R[e] = r
                 theta[e] = np.arccos(min(abs(dz) / r, 1.0))
                 break
             k -= 1

@@ -16,10 +16,12 @@ import numpy as np
 
 from dipsim.analysis.contacts import (
     DEFINITIONS,
+    SIGN_DEFINITIONS,
     THETA_C,
     ContactAngles,
     ContactStatistics,
-    approach_angles,
+    approach_pairs,
+    is_attractive_by_sign,
     shell_contacts,
 )
 from dipsim.analysis.frames import frame_interval, steady_state_start, subsample
@@ -28,6 +30,7 @@ from dipsim.analysis.msd import MeanSquaredDisplacement
 from dipsim.analysis.occupancy import REPORTED_MEAN_COUNTS, Occupancy, default_mean_counts
 from dipsim.analysis.pair_distribution import PairDistribution
 from dipsim.analysis.velocity import VelocityStatistics
+from dipsim.config import PhysicsConfig
 from dipsim.errors import InputError
 from dipsim.periodic_box import wrap
 from dipsim.provenance import metadata
@@ -121,14 +124,16 @@ def summarize(traj: Trajectory, params: AnalysisParameters | None = None):
             f"steps_covered: frames after t_discard cover {covered} steps, but the steps run "
             f"from {first_step} to {last_step}; the contact records are incomplete"
         )
-    d_c = traj.metadata.get("config", {}).get("physics", {}).get("contact_distance", 2.005)
+    physics = traj.metadata.get("config", {}).get("physics", {})
+    d_c = physics.get("contact_distance", PhysicsConfig.contact_distance)
+    mechanism = physics.get("mechanism", PhysicsConfig.mechanism)
     r_shell = d_c + params.contact_shell_delta
     shell_x = x[subsample(F, params.contact_shell_max_frames)]
-    shell_frame, shell_theta = shell_contacts(shell_x, L, r_shell)
+    shell_frame, shell_theta, shell_R = shell_contacts(shell_x, L, r_shell)
 
     onsets = traj.contacts.onsets.in_steps(first_step, last_step)
     approach_frames = int(np.ceil(params.contact_approach_max_time / dt_frame - 1e-9))
-    approach_theta = approach_angles(
+    approach_R, approach_theta = approach_pairs(
         onsets, traj.step, traj.positions, L, params.contact_approach_distance, approach_frames
     )
 
@@ -141,6 +146,19 @@ def summarize(traj: Trajectory, params: AnalysisParameters | None = None):
             att = np.bincount(shell_frame[shell_theta < theta_c], minlength=len(shell_x))
             return stats.from_series(total, att, N)
         return stats.compute(traj.contacts, first_step, last_step, N)
+
+    def sign_statistics(definition: str) -> ContactStatistics:
+        """f by the pair's own sign of U_r at the (R, Theta) the definition reads."""
+        stats = ContactStatistics(definition=definition)
+        if definition == "shell":
+            att = is_attractive_by_sign(shell_R, shell_theta, mechanism)
+            return stats.from_events(shell_frame, att, len(shell_x), N)
+        index, R, theta = onsets.step - first_step - 1, onsets.R, onsets.theta
+        if definition == "approach":
+            found = np.isfinite(approach_theta)
+            index, R, theta = index[found], approach_R[found], approach_theta[found]
+        att = is_attractive_by_sign(R, theta, mechanism)
+        return stats.from_events(index, att, last_step - first_step, N)
 
     contacts = contact_statistics(params.contact_definition, params.theta_c)
     by_definition = {d: contact_statistics(d, params.theta_c) for d in DEFINITIONS}
@@ -228,6 +246,10 @@ def summarize(traj: Trajectory, params: AnalysisParameters | None = None):
         }
         for d, c in by_definition.items()
     }
+    for d in SIGN_DEFINITIONS:
+        s["contacts_by_definition"][d]["repulsive_fraction_by_sign"] = _entry(
+            *_fraction(sign_statistics(d)), "1"
+        )
     s["contacts_by_definition"]["shell"]["shell_distance"] = r_shell
     s["contacts_by_definition"]["approach"]["approach_distance"] = params.contact_approach_distance
     s["contacts_by_definition"]["approach"]["onsets_without_approach"] = int(

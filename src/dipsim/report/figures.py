@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import matplotlib.pyplot as plt
 import numpy as np
 
-from dipsim.analysis.contacts import DEFINITIONS, THETA_C
+from dipsim.analysis.contacts import DEFINITIONS, SIGN_DEFINITIONS, THETA_C
 from dipsim.contact_log import ANGLE_EDGES
 from dipsim.pair.table import (
     changeover_distance,
@@ -422,37 +422,123 @@ _PER_PARTICLE = (
     "attractive_contacts_per_particle",
     "repulsive_contacts_per_particle",
 )
+_BY_DEFINITION = "contacts_by_definition"
+# fig. 9a's panels: contacts present at an instant (per step, per frame) and contact events
+_INSTANT, _EVENTS = ("per_step", "shell"), ("onset", "approach")
+_SIGN = "repulsive_fraction_by_sign"
 
-FIG9A = versus_phi(
+
+def _by_definition(g: Group, definition: str, *path: str) -> tuple[float, float]:
+    return g.scalar(_BY_DEFINITION, definition, *path)
+
+
+def _missing_sign(d: Data) -> list[Group]:
+    """Groups analysed before the sign classification (their summaries lack its keys)."""
+    return [
+        g
+        for g in d.all_groups
+        if any(_SIGN not in r.summary.get(_BY_DEFINITION, {}).get("onset", {}) for r in g.results)
+    ]
+
+
+def _draw_contacts(d: Data):
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.5))
+    phi = [g.phi for g in d.main]
+    for key, kind in zip(_PER_PARTICLE, _KINDS, strict=True):
+        v = np.array([g.scalar(key) for g in d.main])
+        plot_versus_phi(left, phi, v[:, 0], v[:, 1], label=f"{kind} (per_step)")
+    for definition, ax in [*((k, left) for k in _INSTANT[1:]), *((k, right) for k in _EVENTS)]:
+        v = np.array([_by_definition(g, definition, "contacts_per_particle") for g in d.main])
+        plot_versus_phi(ax, phi, v[:, 0], v[:, 1], label=f"total ({definition})", fmt="s--")
+    left.set_ylabel("contacts per particle (per step; shell: per frame)")
+    right.set_ylabel("new contacts per particle per step")
+    for ax in (left, right):
+        ax.legend(fontsize="small", loc="upper left")
+    return fig
+
+
+def _contacts_table(d: Data) -> Table:
+    others = (*_INSTANT[1:], *_EVENTS)
+    header = ["series", "phi"] + [f"{k} per particle" for k in _KINDS]
+    header += [f"{k} pairs per step" for k in _KINDS]
+    header += [f"total per particle ({k})" for k in others]
+
+    def cells(g: Group):
+        return (
+            [pm(*g.scalar(k)) for k in _PER_PARTICLE]
+            + [pm(*g.scalar(f"{k}_contacts_per_step")) for k in _KINDS]
+            + [pm(*_by_definition(g, k, "contacts_per_particle")) for k in others]
+        )
+
+    return header, _rows(d, cells)
+
+
+FIG9A = Figure(
     "Fig. 9a: contacts",
     "fig9a_contacts.png",
-    list(zip(_PER_PARTICLE, _KINDS, strict=True)),
-    "contacts per particle per step",
-    "per particle per step",
+    _draw_contacts,
+    _contacts_table,
     lambda d: [
         "Excluded-volume contacts per step (time average after t_discard); attractive if "
-        "Theta < Theta_c = 0.11 pi, repulsive otherwise. Per particle = 2 pairs / N."
+        "Theta < Theta_c = 0.11 pi, repulsive otherwise. Per particle = 2 pairs / N. Left: "
+        "the contacts present at an instant (per_step: every step a contact lasts; shell: "
+        "pairs within d_c + delta in the frames); right: contact events (onset; approach: "
+        "the onsets with an approach angle). Fig. 9b gives each definition's f."
     ],
-    lambda d: (
-        ["series", "phi"]
-        + [f"{k} per particle" for k in _KINDS]
-        + [f"{k} pairs per step" for k in _KINDS],
-        _rows(
-            d,
-            lambda g: (
-                [pm(*g.scalar(k)) for k in _PER_PARTICLE]
-                + [pm(*g.scalar(f"{k}_contacts_per_step")) for k in _KINDS]
-            ),
-        ),
-    ),
 )
 
-FIG9B = versus_phi(
+
+def _draw_fractions(d: Data):
+    fig, ax = plt.subplots(figsize=(6.5, 4.8))
+    phi = [g.phi for g in d.main]
+    for k in DEFINITIONS:
+        v = np.array([_by_definition(g, k, "repulsive_fraction") for g in d.main])
+        plot_versus_phi(ax, phi, v[:, 0], v[:, 1], label=rf"{k}, $\Theta_c$")
+    for k in SIGN_DEFINITIONS:
+        v = np.array([_by_definition(g, k, _SIGN) for g in d.main])
+        if np.isfinite(v[:, 0]).any():  # summaries made before the sign classification lack it
+            plot_versus_phi(ax, phi, v[:, 0], v[:, 1], label=f"{k}, sign of $U_r$", fmt="s--")
+    ax.set_ylabel(r"$f$ (repulsive / total)")
+    ax.legend(fontsize="small", loc="lower right")
+    return fig
+
+
+def _fractions_table(d: Data) -> Table:
+    header = ["series", "phi"] + [f"f ({k}, Theta_c)" for k in DEFINITIONS]
+    header += [f"f ({k}, sign)" for k in SIGN_DEFINITIONS]
+
+    def cells(g: Group):
+        return [pm(*_by_definition(g, k, "repulsive_fraction")) for k in DEFINITIONS] + [
+            pm(*_by_definition(g, k, _SIGN)) for k in SIGN_DEFINITIONS
+        ]
+
+    return header, _rows(d, cells)
+
+
+def _fractions_notes(d: Data) -> list[str]:
+    notes = [
+        "f = repulsive / total under each definition of a contact: by Theta_c = 0.11 pi "
+        "(solid), and by the pair's own sign (dashed): repulsive where the exact isolated-pair "
+        "U_r(R, Theta) >= 0 at the contact's separation and angle (onset: at its start; shell: "
+        "in the frame; approach: when last 4a apart). per_step has no sign: its contacts keep "
+        "no R per step. docs/contacts.md discusses them."
+    ]
+    missing = _missing_sign(d)
+    if missing:
+        names = ", ".join(g.names for g in missing)
+        notes.append(
+            f"No sign classification for {names}: analysed before it (n/a); "
+            "`dipsim sweep --analyze-only` adds it where the trajectories are kept."
+        )
+    return notes
+
+
+FIG9B = Figure(
     "Fig. 9b: fraction of repulsive contacts",
     "fig9b_repulsive_fraction.png",
-    [("repulsive_fraction", "f")],
-    r"$f$ (repulsive / total)",
-    "1",
+    _draw_fractions,
+    _fractions_table,
+    _fractions_notes,
 )
 
 
@@ -470,17 +556,14 @@ def _draw_contact_angles(d: Data):
     return fig
 
 
-def _definitions_table(d: Data) -> Table:
-    by_definition = "contacts_by_definition"
-
+def _theta_c_table(d: Data) -> Table:
     def cells(g: Group):
-        return [pm(*g.scalar(by_definition, k, "repulsive_fraction")) for k in DEFINITIONS] + [
-            pm(*g.scalar(by_definition, "per_step", "repulsive_fraction_by_theta_c", q))
+        return [
+            pm(*_by_definition(g, "per_step", "repulsive_fraction_by_theta_c", q))
             for q in THETA_C_FRACTIONS
         ]
 
-    header = ["series", "phi"] + [f"f ({k})" for k in DEFINITIONS]
-    header += [f"f per step, Theta_c = {q} pi" for q in THETA_C_FRACTIONS]
+    header = ["series", "phi"] + [f"f per step, Theta_c = {q} pi" for q in THETA_C_FRACTIONS]
     return header, _rows(d, cells)
 
 
@@ -488,15 +571,15 @@ FIG9C = Figure(
     "Fig. 9c: contact angles and definitions",
     "fig9c_contact_angles.png",
     _draw_contact_angles,
-    _definitions_table,
+    _theta_c_table,
     lambda d: [
         "P(Theta) of excluded-volume contacts (density over [0, pi/2]; sin Theta would be "
-        "isotropic), dashed: Theta_c = 0.11 pi. f under three definitions of a contact: every "
-        "step a contact lasts (per_step, Figs. 9a, 9b), each contact event at its onset, "
-        "pairs within R < d_c + delta in the frames (shell; analysis parameter "
-        "contact_shell_delta), and each contact event by the angle of its pair when last "
-        "4a apart before it (approach; contact_approach_distance). docs/contacts.md "
-        "discusses them."
+        "isotropic), dashed: Theta_c = 0.11 pi, for the definitions of a contact of Fig. 9b: "
+        "every step a contact lasts (per_step, Fig. 9a), each contact event at its onset, "
+        "and each contact event by the angle of its pair when last 4a apart before it "
+        "(approach; contact_approach_distance); shell (pairs within R < d_c + delta in the "
+        "frames; contact_shell_delta) has no panel. The table: f per step at other Theta_c. "
+        "docs/contacts.md discusses them."
     ],
 )
 
