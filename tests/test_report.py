@@ -11,12 +11,13 @@ import pytest
 import tomli_w
 
 import dipsim
+from dipsim.analysis.contacts import DEFINITIONS, SIGN_DEFINITIONS
 from dipsim.cli import main
 from dipsim.layout import CONFIGS, CURVES_FILE, SWEEP_FILE, TRAJECTORY
 from dipsim.mechanisms import far_field_pair_functions
 from dipsim.pair.table import PAIR_SEPARATIONS, changeover_distance
 from dipsim.report import Data, Group, PointResult, render
-from dipsim.report.figures import FIG10A
+from dipsim.report.figures import FIG9A, FIG9B, FIG10A, pm
 from dipsim.sweep import export_results, load_sweep, parse_sweep, run_point
 from standins import FarFieldPairModel
 
@@ -73,6 +74,43 @@ def test_seeds_are_averaged_with_independent_errors():
     np.testing.assert_array_equal(g.curve("c"), [2.0, 3.0, 2.5])  # zero-padded mean
     np.testing.assert_allclose(g.curve_error("c"), np.sqrt([10.0, 20.0, 25.0]) / 2)
     assert g.phi == pytest.approx(0.1)
+
+
+def _contact_summary(f: float, sign: bool) -> dict:
+    """A summary's contact entries: f = f (+ 0.01 per definition), and f by sign if ``sign``."""
+    entry = lambda v: {"value": v, "error": 0.01}  # noqa: E731
+    by = {}
+    for k, d in enumerate(DEFINITIONS):
+        by[d] = {"repulsive_fraction": entry(f + 0.01 * k), "contacts_per_particle": entry(1.0)}
+        if sign and d in SIGN_DEFINITIONS:
+            by[d]["repulsive_fraction_by_sign"] = entry(f - 0.1 - 0.01 * k)
+    return {"contacts_by_definition": by}
+
+
+def test_fig9b_draws_every_definition_and_the_sign_where_summaries_have_it():
+    """f under each definition (Theta_c), and by the sign of U_r; a point analysed before the
+    sign classification is drawn without it, n/a in the table, and named in the notes."""
+    sweep = parse_sweep({**RAW, "sweep": {"volume_fraction": [0.1, 0.3]}})
+    results = [
+        PointResult(p, None, _contact_summary(f, sign), {})
+        for p, f, sign in zip(sweep.points, (0.5, 0.9), (False, True), strict=True)
+    ]
+    groups = [Group("", (r,)) for r in results]
+    data = Data(groups, groups)
+    fig = FIG9B.draw(data)
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert len(labels) == len(DEFINITIONS) + len(SIGN_DEFINITIONS)
+    assert all(any(d in label for label in labels) for d in DEFINITIONS)
+    assert sum("sign" in label for label in labels) == len(SIGN_DEFINITIONS)
+    header, rows = FIG9B.table(data)
+    sign_columns = [k for k, h in enumerate(header) if "sign" in h]
+    assert [rows[0][k] for k in sign_columns] == ["n/a"] * 3
+    assert [rows[1][k] for k in sign_columns] == [pm(0.8 - 0.01 * k, 0.01) for k in (1, 2, 3)]
+    notes = " ".join(FIG9B.notes(data))
+    assert results[0].point.name in notes and results[1].point.name not in notes
+    fig9a = FIG9A.draw(data)  # every definition's contacts, on two panels
+    drawn = [t.get_text() for ax in fig9a.axes for t in ax.get_legend().get_texts()]
+    assert all(any(d in label for label in drawn) for d in DEFINITIONS)
 
 
 def test_changeover_distance_finds_the_first_crossing():
