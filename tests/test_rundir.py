@@ -360,15 +360,20 @@ def test_damaged_checkpoint_is_one_line_and_nothing_is_touched(tmp_path, capsys,
     assert snapshot(out) == before
 
 
-def test_checkpoint_of_an_unknown_version_is_refused(tmp_path):
-    cfg = write_config(tmp_path / "c.toml")
+def test_checkpoint_of_an_unknown_version_is_refused_and_version_1_resumes(reference, tmp_path):
+    cfg, ref = reference
     out = tmp_path / "run"
     interrupted_run(cfg, out, at=20)
     with np.load(out / CHECKPOINT) as f:
         data = {k: f[k] for k in f.files}
     np.savez(out / CHECKPOINT, **{**data, "checkpoint_version": np.array(99)})
-    with pytest.raises(InputError, match=r"checkpoint version 99, this dipsim reads version 1"):
+    with pytest.raises(InputError, match=r"checkpoint version 99, this dipsim reads versions 1, 2"):
         run(cfg, out)
+    # version 1 had no configuration, no frames digest (and no version key): it still resumes
+    v1 = {k: v for k, v in data.items() if k not in ("config_json", "token_frames_digest")}
+    np.savez(out / CHECKPOINT, **{k: v for k, v in v1.items() if k != "checkpoint_version"})
+    assert run(cfg, out) == 0
+    assert_same_frames(out / TRAJECTORY, ref / TRAJECTORY)
 
 
 def test_resume_with_another_thread_count_is_bitwise_equal(tmp_path):

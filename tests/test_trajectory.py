@@ -16,6 +16,7 @@ from dipsim.trajectory import (
     read_metadata,
     read_trajectory,
     restore_trajectory,
+    trajectory_token,
 )
 
 L = 7.5
@@ -237,6 +238,39 @@ def test_restore_refuses_file_shorter_than_checkpoint(tmp_path, rng):
     os.truncate(path, int(token["size"]) - 10)
     with pytest.raises(RuntimeError, match="cannot recover"):
         restore_trajectory(path, token)
+
+
+@pytest.mark.parametrize("longer", [False, True])
+def test_restore_refuses_another_runs_trajectory_and_touches_nothing(tmp_path, rng, longer):
+    mine, other = tmp_path / "mine.gsd", tmp_path / "other.gsd"
+    _write(mine, _frames(rng, count=3))
+    token = trajectory_token(mine)
+    _write(other, _frames(rng, count=6 if longer else 3))  # same N, other frames
+    before = other.read_bytes()
+    with pytest.raises(RuntimeError, match="not the one its checkpoint was taken after"):
+        restore_trajectory(other, token)
+    assert other.read_bytes() == before
+    assert restore_trajectory(mine, token) == 3
+
+
+def _set_file_layer(path, major):
+    """Write another gsd file-layer version into a GSD header (uint32 at byte 44)."""
+    with open(path, "r+b") as fh:
+        fh.seek(44)
+        fh.write((major << 16).to_bytes(4, "little"))
+
+
+def test_restore_refuses_another_gsd_file_layer_and_touches_nothing(tmp_path, rng):
+    path = tmp_path / "t.gsd"
+    _write(path, _frames(rng, count=3))
+    token = trajectory_token(path)
+    _set_file_layer(path, 3)
+    before = path.read_bytes()
+    with pytest.raises(RuntimeError, match=r"gsd file layer 3.0, 2\.\d+ at its checkpoint"):
+        restore_trajectory(path, token)
+    assert path.read_bytes() == before
+    with pytest.raises(RuntimeError, match=r"gsd file layer 3.0; dipsim checkpoints 2.x"):
+        trajectory_token(path)
 
 
 def test_a_trajectory_of_an_unknown_schema_is_refused(tmp_path, rng):

@@ -13,6 +13,16 @@ Resuming restores the trajectory to its checkpoint state first (``restore_trajec
 resumed run is bitwise equal to an uninterrupted one, whatever happened to the file after the
 checkpoint. The time loop uses no random numbers: the seed only enters the initial state.
 
+The files must prove they belong together, or nothing is touched (one line, exit 2): every
+checkpoint holds the configuration it was written under, which config.toml must equal (but for
+run.t_total, which must reach the checkpoint's step, and be it if the run finished), and a
+digest of the trajectory's first and last frame at the checkpoint (the first holds the
+metadata, with the seed; ``trajectory.check_trajectory``, which also checks the gsd file-layer
+version). A run directory whose trajectory has frames past frame 0 but no checkpoint cannot
+resume and is refused, not started over: only --force deletes what cannot be restored.
+Checkpoints of version 1 (without the configuration and the digest) are read, with the checks
+they allow.
+
 A finished run is *extended* by running it again with a larger ``run.t_total`` and nothing else
 changed: the checkpoint is marked unfinished, config.toml rewritten, and the run resumes from
 its last step, so the longer trajectory is bitwise that of a run to the new t_total from the
@@ -23,8 +33,7 @@ it was extended). A run cannot be shortened.
 from __future__ import annotations
 
 import contextlib
-import fcntl
-import os
+import json
 import sys
 import time
 import zipfile
@@ -36,18 +45,32 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from dipsim.config import RunConfig, load_config
+from dipsim.config import RunConfig, load_config, parse_config
 from dipsim.contact_log import Contacts
 from dipsim.errors import DamagedRunError, InputError
 from dipsim.excluded_volume import SKIN, min_separation
 from dipsim.far_field.parameters import far_field_parameters
 from dipsim.integrators import SimulationState
-from dipsim.layout import CHECKPOINT, CONFIG, LOG, TRAJECTORY, atomic_write
+from dipsim.layout import (
+    CHECKPOINT,
+    CONFIG,
+    LOG,
+    TRAJECTORY,
+    atomic_write,
+    locked,
+    remove_stale_temporaries,
+)
 from dipsim.packing import frame_state, random_packing
 from dipsim.provenance import metadata, version_string
 from dipsim.records import FrameData
 from dipsim.simulation import StepParameters, run_steps
-from dipsim.trajectory import TrajectoryWriter, read_metadata, restore_trajectory
+from dipsim.trajectory import (
+    TrajectoryWriter,
+    check_trajectory,
+    frame_count,
+    read_metadata,
+    restore_trajectory,
+)
 
 _TOKEN = "token_"
 _LOGGED_FAILURES = 20  # excluded-volume failures logged one by one; later ones only counted
@@ -82,6 +105,14 @@ def _comparable(config: RunConfig) -> dict:
     return replace(config, run=replace(config.run, checkpoint_interval=0.0)).to_dict()
 
 
+def _identity(config: RunConfig) -> dict:
+    """What a run's files must agree on: :func:`_comparable` without run.t_total (a run's
+    length is checked against its checkpoint's step instead; extending changes it)."""
+    d = _comparable(config)
+    del d["run"]["t_total"]
+    return d
+
+
 def _first_difference(a: dict, b: dict, prefix: str = "") -> str:
     for key in a:
         if a[key] != b.get(key):
@@ -91,8 +122,10 @@ def _first_difference(a: dict, b: dict, prefix: str = "") -> str:
     return ""
 
 
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2  # 2: + config_json and the token's frames_digest (module doc)
+READABLE_CHECKPOINTS = (1, 2)
 _STATE_KEYS = ("step", "positions", "velocity", "has_previous_velocity", "previous_velocity")
+_CONFIG_KEY = "config_json"  # in the stats: the configuration the checkpoint was written under
 
 
 def write_checkpoint(
@@ -114,10 +147,7 @@ def write_checkpoint(
 
 
 def _unreadable(path: Path, why: str) -> DamagedRunError:
-    return DamagedRunError(
-        f"{path}: unreadable checkpoint ({why}); the run cannot resume from it: move it away "
-        "and run with --force to start over"
-    )
+    return DamagedRunError(f"{path}: unreadable checkpoint ({why}); the run cannot resume from it")
 
 
 def read_checkpoint(path: Path, dt: float):
@@ -131,12 +161,13 @@ def read_checkpoint(path: Path, dt: float):
     except (OSError, EOFError, zipfile.BadZipFile, zlib.error) as err:
         raise _unreadable(path, f"{type(err).__name__}: {err}" if str(err) else "empty") from None
     version = int(data.pop("checkpoint_version", 1))  # the first version had no such key
-    if version != CHECKPOINT_VERSION:
+    if version not in READABLE_CHECKPOINTS:
         raise InputError(
-            f"{path}: checkpoint version {version}, this dipsim reads version "
-            f"{CHECKPOINT_VERSION}; resume it with the dipsim that wrote it"
+            f"{path}: checkpoint version {version}, this dipsim reads versions "
+            f"{', '.join(map(str, READABLE_CHECKPOINTS))}; resume it with the dipsim that wrote it"
         )
-    missing = [k for k in (*_STATE_KEYS, "finished") if k not in data]
+    new = (_CONFIG_KEY, _TOKEN + "frames_digest") if version >= 2 else ()
+    missing = [k for k in (*_STATE_KEYS, "finished", *new) if k not in data]
     if missing or not any(k.startswith(_TOKEN) for k in data):
         raise _unreadable(path, f"missing {', '.join(missing) or 'the trajectory token'}")
     step = int(data.pop("step"))
@@ -197,9 +228,14 @@ def inspect(out: Path, config: RunConfig, force: bool) -> str:
     if mine != theirs and not extend:
         diff = _first_difference(mine, theirs)
         raise InputError(f"--out: {out} holds a run of another configuration ({diff})")
-    if force or not (out / CHECKPOINT).is_file():
+    if force:
         return "fresh"
-    state, _, _, stats = read_checkpoint(out / CHECKPOINT, config.run.dt)
+    if not (out / CHECKPOINT).is_file():
+        _nothing_to_lose(out)
+        return "fresh"
+    checkpoint = read_checkpoint(out / CHECKPOINT, config.run.dt)
+    _check_belongs(out, existing, checkpoint)
+    state, _, _, stats = checkpoint
     finished = bool(stats["finished"])
     if not extend:
         return "finished" if finished else "resume"
@@ -211,11 +247,82 @@ def inspect(out: Path, config: RunConfig, force: bool) -> str:
     return "extend"
 
 
+def _nothing_to_lose(out: Path) -> None:
+    """DamagedRunError if a fresh start would delete frames no checkpoint can restore: a
+    trajectory past frame 0 (a run killed before its first checkpoint has at most frame 0,
+    which starting over writes again) or one that cannot be opened."""
+    path = out / TRAJECTORY
+    if not path.is_file():
+        return
+    try:
+        frames = frame_count(path)
+    except (OSError, RuntimeError) as err:
+        frames = f"unreadable: {err}"
+    if frames in (0, 1):
+        return
+    what = f"{frames} frames" if isinstance(frames, int) else frames
+    raise DamagedRunError(
+        f"{out / CHECKPOINT}: missing, so the run cannot resume; {path} ({what}) was left as it is"
+    )
+
+
+def _check_belongs(out: Path, existing: RunConfig, checkpoint) -> None:
+    """DamagedRunError unless config.toml (``existing``), the checkpoint and the trajectory
+    are one run's (module doc); touches nothing."""
+    state, _, token, stats = checkpoint
+    if _CONFIG_KEY in stats:
+        ran = _identity(parse_config(json.loads(str(stats[_CONFIG_KEY]))))
+        if _identity(existing) != ran:
+            raise DamagedRunError(
+                f"{out / CONFIG}: not the configuration of its checkpoint "
+                f"({_first_difference(_identity(existing), ran)})",
+                fix="put the file back as the run wrote it",
+            )
+    n_steps, finished = existing.run.n_steps, bool(stats["finished"])
+    if state.step > n_steps or (finished and state.step != n_steps):
+        raise DamagedRunError(
+            f"{out / CONFIG}: run.t_total = {existing.run.t_total:g} a/U0 ({n_steps} steps), "
+            f"but its run {'finished' if finished else 'is'} at step {state.step}",
+            fix=f"put back run.t_total = {state.step * existing.run.dt:g} there (to extend the "
+            "run, raise run.t_total in your configuration file only)",
+        )
+    path = out / TRAJECTORY
+    try:
+        if not path.is_file():
+            raise RuntimeError("it is missing")
+        check_trajectory(path, token)
+    except PermissionError:
+        raise  # not damage: the CLI says the directory is not readable
+    except (OSError, RuntimeError) as err:
+        raise DamagedRunError(f"{path}: cannot resume ({err})") from None
+
+
+def ran_config(out) -> RunConfig | None:
+    """The configuration the run in ``out`` ran (or runs) to: its checkpoint's, which
+    config.toml must agree with (DamagedRunError, via :func:`_check_belongs`); config.toml's
+    for a checkpoint of version 1, or none; None without either."""
+    out = Path(out)
+    existing = load_config(out / CONFIG) if (out / CONFIG).is_file() else None
+    if not (out / CHECKPOINT).is_file():
+        return existing
+    checkpoint = read_checkpoint(out / CHECKPOINT, 1.0)
+    stats = checkpoint[3]
+    ran = parse_config(json.loads(str(stats[_CONFIG_KEY]))) if _CONFIG_KEY in stats else None
+    if existing is not None:
+        _check_belongs(out, existing, checkpoint)
+    return ran or existing
+
+
+def _config_json(config: RunConfig) -> np.ndarray:
+    return np.array(json.dumps(config.to_dict(), sort_keys=True))
+
+
 def _reopen(out: Path, config: RunConfig) -> None:
     """Make the finished run in ``out`` resumable to ``config``'s longer t_total: the
     checkpoint marked unfinished first, then config.toml rewritten (each atomic)."""
     state, velocity, token, stats = read_checkpoint(out / CHECKPOINT, config.run.dt)
-    write_checkpoint(out / CHECKPOINT, state, velocity, token, {**stats, "finished": False})
+    stats = {**stats, "finished": False, _CONFIG_KEY: _config_json(config)}
+    write_checkpoint(out / CHECKPOINT, state, velocity, token, stats)
     atomic_write(out / CONFIG, lambda fh: fh.write(config.to_toml().encode()))
 
 
@@ -253,9 +360,14 @@ def execute_config(
     model = model_factory(config)  # may reject the configuration: before anything is written
     initial = _initial_state(config) if action == "fresh" else None  # may reject system.initial
     out.mkdir(parents=True, exist_ok=True)
-    with _exclusive(out):
+    with locked(out, wait=False) as mine:
+        if not mine:
+            raise InputError(
+                f"--out: {out} is in use by another dipsim run; wait for it or choose another"
+            )
         if inspect(out, config, force) != action:
             raise InputError(f"--out: {out} changed while this run started; run it again")
+        remove_stale_temporaries(out)
         checkpoint = None
         if action == "extend":
             before = load_config(out / CONFIG).run.t_total
@@ -270,9 +382,7 @@ def execute_config(
             except PermissionError:
                 raise  # not damage: the CLI says the directory is not writable
             except (OSError, RuntimeError) as err:
-                raise InputError(
-                    f"{out / TRAJECTORY}: cannot resume ({err}); --force starts over"
-                ) from None
+                raise DamagedRunError(f"{out / TRAJECTORY}: cannot resume ({err})") from None
         else:
             for name in (CHECKPOINT, TRAJECTORY, LOG):
                 (out / name).unlink(missing_ok=True)
@@ -308,23 +418,6 @@ def _initial_state(config: RunConfig) -> tuple[np.ndarray, dict, float]:
     wall0 = time.monotonic()
     x0, info = initial_positions(config)
     return x0, info, time.monotonic() - wall0
-
-
-@contextlib.contextmanager
-def _exclusive(out: Path):
-    """Hold an exclusive lock on the run directory (flock on the directory itself, released
-    by the kernel if the process dies): a second dipsim run on it is refused."""
-    fd = os.open(out, os.O_RDONLY)
-    try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise InputError(
-                f"--out: {out} is in use by another dipsim run; wait for it or choose another"
-            ) from None
-        yield
-    finally:
-        os.close(fd)
 
 
 def _log_ev_failure(log, record, count: int) -> None:
@@ -380,6 +473,7 @@ def _drive(config: RunConfig, out: Path, model, quiet, log, checkpoint, initial)
             token=token,
             schema=started.get("schema_version", 1),  # a run goes on in the schema it began in
         )
+    stats[_CONFIG_KEY] = _config_json(config)
     resumed_step = start.step if checkpoint is not None else -1
     r0 = config.physics.contact_distance + SKIN
     pending: list = []

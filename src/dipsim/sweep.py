@@ -64,7 +64,6 @@ from __future__ import annotations
 import contextlib
 import copy
 import ctypes
-import fcntl
 import functools
 import itertools
 import json
@@ -97,6 +96,7 @@ from dipsim.layout import (
     SWEEP_FILE,
     TRAJECTORY,
     atomic_write,
+    locked,
 )
 from dipsim.rundir import default_model, execute_config, inspect, same_but_length
 
@@ -387,20 +387,9 @@ def analyse_point(run_dir, params: AnalysisParameters | None = None) -> dict:
     return summary
 
 
-@contextlib.contextmanager
-def _locked(path: Path, wait: bool = True):
-    """Exclusive advisory lock on ``path`` (released by the kernel if the process dies); yields
-    False at once, holding nothing, if another process holds it and ``wait`` is False."""
-    with open(path, "a") as fh:
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
-        except BlockingIOError:
-            yield False
-            return
-        try:
-            yield True
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
+def _starting_over(err: DamagedRunError, run_dir: Path) -> DamagedRunError:
+    """A damaged point's error with advice that works for a sweep (which has no --force)."""
+    return err.starting_over(f"move {run_dir} away to run the point again")
 
 
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc mallopt parameters (malloc.h)
@@ -427,24 +416,31 @@ def steady_heap() -> bool:
 
 def run_point(
     config_path, run_dir, model_factory=default_model, params=None, max_t_total=None
-) -> float:
+) -> tuple[float, bool]:
     """Run (or resume) one point and analyse it, then extend it while its MSD has no diffusive
     window and ``max_t_total`` allows (module doc); the dask task, in a :func:`steady_heap`.
-    Returns its wall seconds."""
+    Returns its wall seconds and whether it did anything (False: the point was done when its
+    lock was had, by another sweep that held it)."""
     t0 = time.monotonic()
     steady_heap()
     config_path, run_dir = Path(config_path), Path(run_dir)
-    with _locked(config_path.with_suffix(".lock")):
-        config = point_config(run_dir, load_config(config_path), max_t_total)
-        state = point_state(run_dir, config)
+    worked = False
+    with locked(config_path.with_suffix(".lock")):
+        try:
+            config = point_config(run_dir, load_config(config_path), max_t_total)
+            state = point_state(run_dir, config)
+        except DamagedRunError as err:
+            raise _starting_over(err, run_dir) from None
         if state in ("fresh", "resume", "extend"):
             execute_config(config, run_dir, quiet=True, model_factory=model_factory)
         if state != "done":
             analyse_point(run_dir, params)
+            worked = True
         while (config := _longer_run(run_dir, config, max_t_total)) is not None:
             execute_config(config, run_dir, quiet=True, model_factory=model_factory)
             analyse_point(run_dir, params)
-    return time.monotonic() - t0
+            worked = True
+    return time.monotonic() - t0, worked
 
 
 EXPORTED = ("config.toml", "log.txt", f"{ANALYSIS_DIR}/summary.json", f"{ANALYSIS_DIR}/{CURVES}")
@@ -594,6 +590,7 @@ def run_sweep(
                 states[p.name] = "extend"
         except DamagedRunError as err:  # this point cannot go on; the others can
             states[p.name] = "damaged"
+            err = _starting_over(err, out / p.name)
             outcomes[p.name] = PointOutcome(p.name, "failed", error=str(err))
             print(f"sweep point {p.name} failed: {err}", file=sys.stderr)
         except InputError as err:
@@ -625,7 +622,7 @@ def reanalyse(sweep: Sweep, out: Path, quiet: bool = False) -> SweepResult:
     outcomes = []
     for p in sweep.points:
         t0 = time.monotonic()
-        with _locked(out / CONFIGS / f"{p.name}.lock", wait=False) as mine:
+        with locked(out / CONFIGS / f"{p.name}.lock", wait=False) as mine:
             config = point_config(out / p.name, p.config, sweep.max_t_total)
             if not mine or point_state(out / p.name, config) not in ("done", "analyse"):
                 outcomes.append(PointOutcome(p.name, "skipped"))
@@ -670,7 +667,8 @@ def _compute(client, sweep: Sweep, pending, out: Path, model_factory, outcomes, 
         for future in as_completed(futures):
             name = futures[future]
             if future.status == "finished":
-                outcomes[name] = PointOutcome(name, "done", seconds=future.result())
+                seconds, worked = future.result()  # not worked: done by another sweep
+                outcomes[name] = PointOutcome(name, "done" if worked else "skipped", seconds)
             else:
                 err = future.exception()
                 tb = "".join(traceback.format_exception(type(err), err, future.traceback()))
@@ -683,5 +681,6 @@ def _compute(client, sweep: Sweep, pending, out: Path, model_factory, outcomes, 
             finished += 1
             if lines:
                 o = outcomes[name]
-                what = f"{o.seconds:.0f} s" if o.status == "done" else "failed"
+                what = {"done": f"{o.seconds:.0f} s", "skipped": "done by another sweep"}
+                what = what.get(o.status, "failed")
                 print(f"sweep: {finished}/{total} points ({name}: {what})", file=sys.stderr)

@@ -9,7 +9,11 @@ records, right after a flush, the bytes the GSD file layer rewrites in place (th
 header, the chunk index and the name list, GSD file layer v2) and the file size;
 ``restore_trajectory`` puts those bytes back and truncates the appended tail, which returns
 the file to exactly its state at the checkpoint however it was damaged after it. The token also
-holds the writer's contact tracker (schema 2 records contact events across frames).
+holds the writer's contact tracker (schema 2 records contact events across frames) and a digest
+of the first and the last frame's chunks (data chunks are never rewritten, so they can be
+checked in a damaged file too): ``check_trajectory`` refuses a file that is not the one the
+token was taken of (another run's, replaced, truncated) or of another file-layer version, before
+anything is written, at a cost that does not grow with the trajectory.
 
 Contacts: schema 1 stored every excluded-volume record (step, i, j, R, Theta: 32 bytes per
 contact per step); schema 2 stores the compact :class:`~dipsim.contact_log.ContactLog` (a byte
@@ -20,6 +24,7 @@ statistic is the same from either.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import struct
@@ -46,10 +51,16 @@ _LOG = "dipsim/"
 _LOG_CHUNK = "log/" + _LOG  # the chunk names of gsd.hoomd's frame.log entries
 _FRAME_LOGS = ("time", "min_separation", "ev_iterations", "steps_covered")
 _NO_STEP, _NO_RECORDS = np.zeros(1, np.uint64), np.empty(0)  # defaults: step 0, no contacts
-_HEADER = struct.Struct("<QQQQQ")  # magic, index location/entries, namelist location/entries
+# magic, index location/entries, namelist location/entries, schema version, file-layer version
+_HEADER = struct.Struct("<QQQQQII")
 _HEADER_BYTES = 256
-_INDEX_ENTRY_BYTES = 32
+_INDEX_ENTRY = np.dtype(
+    [("frame", "<u8"), ("N", "<u8"), ("location", "<i8"), ("M", "<u4"), ("id", "<u2")]
+    + [("type", "u1"), ("flags", "u1")]
+)
+_TYPE_BYTES = (0, 1, 2, 4, 8, 1, 2, 4, 8, 4, 8, 1)  # by gsd type id: uint8 .. double, character
 _NAME_BYTES = 64
+FILE_LAYER = 2  # the gsd file-layer (major) version whose header and index the token rewrites
 
 
 _EVENT_CHUNKS = ("onset", "end")
@@ -158,37 +169,96 @@ class TrajectoryWriter:
 
 
 def _blocks(header: bytes) -> list[tuple[int, int]]:
-    _, index_loc, index_n, names_loc, names_n = _HEADER.unpack_from(header)
-    return [(index_loc, index_n * _INDEX_ENTRY_BYTES), (names_loc, names_n * _NAME_BYTES)]
+    _, index_loc, index_n, names_loc, names_n, *_ = _HEADER.unpack_from(header)
+    return [(index_loc, index_n * _INDEX_ENTRY.itemsize), (names_loc, names_n * _NAME_BYTES)]
+
+
+def _file_layer(header: bytes) -> str:
+    """The gsd file-layer version a GSD header records ("2.0")."""
+    version = _HEADER.unpack_from(header)[-1]
+    return f"{version >> 16}.{version & 0xFFFF}"
+
+
+def _frames_digest(fh, index: np.ndarray) -> np.ndarray:
+    """SHA-256 of the index entries and data of the first and the last frame's chunks in
+    ``index`` (a token's chunk index), read from the open file ``fh``."""
+    entries = np.frombuffer(np.asarray(index, np.uint8).tobytes(), _INDEX_ENTRY)
+    entries = entries[entries["location"] > 0]  # unused entries are zero
+    digest = hashlib.sha256()
+    if len(entries):
+        ends = (entries["frame"] == 0) | (entries["frame"] == entries["frame"].max())
+        for entry in entries[ends]:
+            fh.seek(int(entry["location"]))
+            size = int(entry["N"]) * int(entry["M"]) * _TYPE_BYTES[int(entry["type"])]
+            digest.update(entry.tobytes())
+            digest.update(fh.read(size))
+    return np.frombuffer(digest.digest(), np.uint8)
 
 
 def trajectory_token(path) -> dict[str, np.ndarray]:
-    """Snapshot of a flushed GSD file: size, header, chunk index and name list bytes."""
+    """Snapshot of a flushed GSD file: size, header, chunk index and name list bytes, and the
+    digest of its first and last frame. RuntimeError for a file layer the token cannot
+    restore."""
     with open(path, "rb") as fh:
         header = fh.read(_HEADER_BYTES)
+        if not _file_layer(header).startswith(f"{FILE_LAYER}."):
+            raise RuntimeError(
+                f"{path}: gsd file layer {_file_layer(header)}; dipsim checkpoints {FILE_LAYER}.x"
+            )
         blocks = []
         for loc, size in _blocks(header):
             fh.seek(loc)
             blocks.append(np.frombuffer(fh.read(size), np.uint8))
-    with gsd.fl.open(path, "r") as f:
-        n_frames = f.nframes
+        frames_digest = _frames_digest(fh, blocks[0])
+    n_frames = frame_count(path)
     return {
         "size": np.array(os.path.getsize(path), np.int64),
         "n_frames": np.array(n_frames, np.int64),
         "header": np.frombuffer(header, np.uint8),
         "index": blocks[0],
         "names": blocks[1],
+        "frames_digest": frames_digest,
     }
+
+
+def check_trajectory(path, token: dict[str, np.ndarray]) -> None:
+    """RuntimeError unless ``restore_trajectory(path, token)`` would give back the file the
+    token was taken of: as long at least, the same file-layer version, the same first and last
+    frame (tokens without a frames digest, of checkpoint version 1: the first two checks
+    only). Reads the header and two frames; touches nothing."""
+    if os.path.getsize(path) < int(token["size"]):
+        raise RuntimeError(f"{path}: shorter than at its checkpoint; cannot recover it")
+    then = _file_layer(np.asarray(token["header"], np.uint8).tobytes())
+    with open(path, "rb") as fh:
+        now = _file_layer(fh.read(_HEADER_BYTES))
+        if now != then or not then.startswith(f"{FILE_LAYER}."):
+            raise RuntimeError(
+                f"{path}: gsd file layer {now}, {then} at its checkpoint; dipsim restores "
+                f"file layer {FILE_LAYER}.x, to the version of the checkpoint only"
+            )
+        if "frames_digest" in token and not np.array_equal(
+            _frames_digest(fh, token["index"]), token["frames_digest"]
+        ):
+            raise RuntimeError(
+                f"{path}: its first or last frame is not the one its checkpoint was taken "
+                "after (a checkpoint or trajectory of another run?)"
+            )
+
+
+def frame_count(path) -> int:
+    """Frames of a GSD file; RuntimeError or OSError if it cannot be opened."""
+    with gsd.fl.open(path, "r") as f:
+        return f.nframes
 
 
 def restore_trajectory(path, token: dict[str, np.ndarray]) -> int:
     """Return a GSD file to its state when ``token`` was taken; returns the frame count.
 
-    Raises RuntimeError if the file was damaged before the checkpoint (nothing to recover).
+    Raises RuntimeError, touching nothing, if :func:`check_trajectory` refuses the file (it was
+    damaged before the checkpoint, or is not the checkpoint's).
     """
+    check_trajectory(path, token)
     size = int(token["size"])
-    if os.path.getsize(path) < size:
-        raise RuntimeError(f"{path}: shorter than at its checkpoint; cannot recover it")
     header = np.asarray(token["header"], np.uint8).tobytes()
     with open(path, "r+b") as fh:
         fh.truncate(size)
@@ -199,8 +269,7 @@ def restore_trajectory(path, token: dict[str, np.ndarray]) -> int:
             fh.write(np.asarray(block, np.uint8).tobytes())
         fh.flush()
         os.fsync(fh.fileno())
-    with gsd.fl.open(path, "r") as f:
-        n_frames = f.nframes
+    n_frames = frame_count(path)
     if n_frames != int(token["n_frames"]):
         raise RuntimeError(f"{path}: restored {n_frames} frames, expected {int(token['n_frames'])}")
     return n_frames

@@ -1,7 +1,8 @@
 """Analyses of a finished run directory -> analysis/summary.json, curves.npz and figures.
 
-Reads RUN_DIR/trajectory.gsd (and, from the checkpoint, whether the run finished, and its
-config.toml, which has the longer t_total of an extended run; nothing is rerun). Every number
+Reads RUN_DIR/trajectory.gsd (and, from the checkpoint, whether the run finished and the
+configuration it ran, with the longer t_total of an extended run, which config.toml must agree
+with; nothing is rerun). Every number
 is deterministic (the random occupancy cells come from a fixed seed), so analysing again gives
 the same summary. Nothing is written unless every analysis succeeded;
 files are replaced atomically, ``curves.npz`` last (the sweep takes a ``curves.npz`` newer than
@@ -32,8 +33,8 @@ from dipsim.layout import (
     replacing,
 )
 from dipsim.records import Trajectory
-from dipsim.rundir import read_checkpoint
-from dipsim.trajectory import read_trajectory
+from dipsim.rundir import ran_config, read_checkpoint
+from dipsim.trajectory import check_trajectory, frame_count, read_trajectory
 
 
 def load(run_dir) -> Trajectory:
@@ -51,16 +52,27 @@ def load(run_dir) -> Trajectory:
 
 
 def run_finished(run_dir) -> bool | None:
-    """Whether the run in ``run_dir`` finished (its checkpoint says so); None when there is no
-    readable checkpoint (a trajectory not written by dipsim run)."""
-    path = Path(run_dir) / CHECKPOINT
+    """Whether the run in ``run_dir`` finished: its checkpoint says so, at the last step of
+    config.toml's run (an edited run.t_total is not believed), and the trajectory ends with the
+    checkpoint's last frame (no more frames, the same digest); None when there is no readable
+    checkpoint (a trajectory not written by dipsim run)."""
+    run_dir = Path(run_dir)
+    path = run_dir / CHECKPOINT
     if not path.is_file():
         return None
     try:
-        *_, stats = read_checkpoint(path, 1.0)
+        state, _, token, stats = read_checkpoint(path, 1.0)
     except InputError:
         return None
-    return bool(stats["finished"])
+    if not bool(stats["finished"]):
+        return False
+    if (run_dir / CONFIG).is_file() and load_config(run_dir / CONFIG).run.n_steps != state.step:
+        return False
+    try:
+        check_trajectory(run_dir / TRAJECTORY, token)
+        return frame_count(run_dir / TRAJECTORY) == int(token["n_frames"])
+    except (OSError, RuntimeError):
+        return False
 
 
 def _figures(results, out: Path) -> None:
@@ -97,8 +109,8 @@ def run_analysis(run_dir, params: AnalysisParameters | None = None, figures: boo
     ``curves.npz`` (:func:`dipsim.analysis.curves.curve_arrays`).
     """
     summary, results = summarize(load(run_dir), params)
-    if (Path(run_dir) / CONFIG).is_file():  # differs from provenance.run.config if extended
-        summary["provenance"]["run_config"] = load_config(Path(run_dir) / CONFIG).to_dict()
+    if (config := ran_config(run_dir)) is not None:  # differs from provenance.run.config if
+        summary["provenance"]["run_config"] = config.to_dict()  # extended
     summary["run_finished"] = finished = run_finished(run_dir)
     if finished is False:
         print(
