@@ -456,8 +456,53 @@ def test_damaged_checkpoint_fails_its_point_and_the_others_go_on(reference, tmp_
     result = run_sweep(path, sweep_dir, workers=1, model_factory=far_field_model, quiet=True)
     assert [o.status for o in result.outcomes] == ["done", "failed", "skipped"]
     assert "phi0.3/checkpoint.npz: unreadable checkpoint" in result.outcomes[1].error
+    # advice that works for a sweep (it has no --force)
+    assert result.outcomes[1].error.endswith(
+        f"move {sweep_dir / 'phi0.3'} away to run the point again"
+    )
     assert "sweep point phi0.3 failed" in capsys.readouterr().err
     assert (sweep_dir / "phi0.1" / "analysis" / CURVES).is_file()
+
+
+def test_missing_checkpoint_fails_its_point_and_deletes_nothing(reference, tmp_path):
+    import shutil
+
+    sweep_dir = tmp_path / "tiny"
+    shutil.copytree(reference.directory, sweep_dir)
+    (sweep_dir / "phi0.3" / CHECKPOINT).unlink()
+    before = point_files(sweep_dir)
+    path = write_sweep(tmp_path / "tiny.toml", TINY)
+    result = run_sweep(path, sweep_dir, workers=1, model_factory=far_field_model, quiet=True)
+    assert [o.status for o in result.outcomes] == ["skipped", "failed", "skipped"]
+    assert "phi0.3/checkpoint.npz: missing, so the run cannot resume" in result.outcomes[1].error
+    assert "move" in result.outcomes[1].error and "--force" not in result.outcomes[1].error
+    assert point_files(sweep_dir) == before
+
+
+def test_points_a_concurrent_sweep_finished_are_not_counted_as_run(cluster, tmp_path):
+    """Two sweeps of one directory at once: each point is run by one of them; the other waits
+    on its lock and counts it as already done."""
+    path = write_sweep(tmp_path / "tiny.toml", TINY)
+    sweep_dir = tmp_path / "tiny"
+
+    def sweep():
+        return run_sweep(
+            path,
+            sweep_dir,
+            scheduler=cluster.scheduler_address,
+            model_factory=slow_far_field_model,
+            quiet=True,
+        )
+
+    results = []
+    first = threading.Thread(target=lambda: results.append(sweep()))
+    first.start()
+    while not list(sweep_dir.glob(f"phi*/{CHECKPOINT}")):  # the first sweep is running
+        time.sleep(0.05)
+    results.append(sweep())
+    first.join()
+    assert all(o.status in ("done", "skipped") for r in results for o in r.outcomes)
+    assert sum(r.count("done") for r in results) == len(PHI)
 
 
 def test_failed_point_is_reported_and_the_others_finish(cluster, tmp_path, monkeypatch, capsys):
