@@ -615,8 +615,8 @@ def run_sweep(
 
 def reanalyse(sweep: Sweep, out: Path, quiet: bool = False) -> SweepResult:
     """Analyse every finished point of ``out`` again with this dipsim (after an analysis was
-    added or changed), one at a time in this process; points not finished are left alone
-    ("skipped"), as is a point that a running sweep holds (its lock). Writes no status."""
+    added or changed), one at a time in this process; points not finished (or damaged) are left
+    alone ("skipped"), as is a point that a running sweep holds (its lock). Writes no status."""
     if not (out / SWEEP_FILE).is_file():
         raise InputError(f"--analyze-only: {out} holds no sweep to analyse")
     outcomes = []
@@ -624,7 +624,11 @@ def reanalyse(sweep: Sweep, out: Path, quiet: bool = False) -> SweepResult:
         t0 = time.monotonic()
         with locked(out / CONFIGS / f"{p.name}.lock", wait=False) as mine:
             config = point_config(out / p.name, p.config, sweep.max_t_total)
-            if not mine or point_state(out / p.name, config) not in ("done", "analyse"):
+            try:
+                state = point_state(out / p.name, config) if mine else "held"
+            except DamagedRunError:  # it cannot resume: not finished either
+                state = "damaged"
+            if state not in ("done", "analyse"):
                 outcomes.append(PointOutcome(p.name, "skipped"))
                 continue
             analyse_point(out / p.name, sweep.analysis_parameters)
