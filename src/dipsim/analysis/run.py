@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from dipsim.analysis.curves import curve_arrays
+from dipsim.analysis.registry import ANALYSES
 from dipsim.analysis.summary import AnalysisParameters, summarize
 from dipsim.config import RunConfig, load_config, parse_config
 from dipsim.errors import InputError
@@ -67,19 +68,14 @@ def _figures(results, out: Path) -> None:
     # matplotlib (Agg, set by dipsim.plotting) only when figures are asked for, as in the analyses
     from dipsim.plotting import plt, save_figure
 
-    def save(name, draw, size=(5, 4)):
-        fig, ax = plt.subplots(figsize=size)
-        draw(ax)
-        with replacing(out / name) as tmp:
-            save_figure(fig, tmp)
-
-    occ = results["occupancy"]
-    save("msd.png", results["msd"].plot)
-    save("pair_distribution.png", results["pair_distribution"].plot, (6, 5))
-    if (occ.mean_counts == 15.0).any():
-        save("occupancy.png", lambda ax: occ.plot(ax, 15.0))
-    save("number_fluctuations.png", occ.plot_fluctuations)
-    save("contact_angles.png", results["contact_angles"].plot)
+    for analysis in ANALYSES:
+        result = results[analysis.name]
+        for plot in analysis.figures:
+            if plot.when(result):
+                fig, ax = plt.subplots(figsize=plot.size)
+                plot.draw(result, ax)
+                with replacing(out / plot.image) as tmp:
+                    save_figure(fig, tmp)
 
 
 def analysed_config(summary: dict) -> RunConfig:
