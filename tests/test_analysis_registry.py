@@ -38,7 +38,7 @@ def test_no_two_entries_write_the_same_key(analysed, part):
     assert not [k for k, n in counts.items() if n > 1]
 
 
-def test_every_entry_s_keys_are_in_the_outputs_and_nothing_else(analysed):
+def test_each_entrys_keys_reach_the_outputs_and_nothing_else_does(analysed):
     summary, results, curves = analysed
     written = {
         "summary": summary,
