@@ -16,13 +16,13 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from numba import njit
 
 from dipsim.errors import InputError
+from dipsim.jit import jit
 from dipsim.periodic_box import minimum_image, wrap_coordinate
 
 
-@njit(cache=True, inline="always")
+@jit(inline="always")
 def add_pair(a, i, j, v0, v1, v2):
     """a[i] += v, a[j] -= v: the antisymmetric update of one pair (rows of an (N, 3) array)."""
     a[i, 0] += v0
@@ -63,7 +63,7 @@ def cells_per_side(L: float, r_cut: float, reach: int = 1) -> int:
     return m if m >= 2 * reach + 1 else 1
 
 
-@njit(cache=True, nogil=True)
+@jit(nogil=True)
 def _cell_sort(x, L, m):
     """Wrap x into [0, L)^3 and sort by cell: (positions in cell order, order, cell starts)."""
     n = x.shape[0]
@@ -123,7 +123,7 @@ def cell_pairs(m: int, reach: int = 1):
     return pairs, shift
 
 
-@njit(cache=True)
+@jit()
 def _pairs(xs, order, start, cpairs, shifts, L, rc2, ii, jj, dd, rr, count, resume):
     """Append pairs closer than sqrt(rc2) (distances too if rr is not empty) from pair number
     ``count`` on, until the buffers are full; return the new count. ``resume`` = (cell pair,
@@ -216,7 +216,7 @@ def neighbor_pairs(x, L, r_cut: float, return_distances: bool = False):
     return (*out, bufs[3][:count]) if return_distances else out
 
 
-@njit(cache=True)
+@jit()
 def _max_move2(x, ref, L):
     """Largest squared minimum-image displacement x - ref."""
     inv_l = 1.0 / L

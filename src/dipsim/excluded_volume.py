@@ -45,11 +45,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from dipsim.cell_list import VerletList, add_pair, neighbor_pairs
 from dipsim.contact_log import Contacts
 from dipsim.errors import InputError
+from dipsim.jit import jit
 from dipsim.periodic_box import (
     image_shift,
     minimum_image,
@@ -78,14 +78,14 @@ class ExcludedVolumeResult:
     min_separation: float
 
 
-@njit(cache=True)
+@jit()
 def _separation(x, L, inv_l, i, j):
     """Minimum-image x_i - x_j and its length."""
     d0, d1, d2 = minimum_image_separation(x, i, j, L, inv_l)
     return d0, d1, d2, np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
 
 
-@njit(cache=True)
+@jit()
 def _image_shifts(x, L, ci, cj):
     """L rint((x_i - x_j)/L) per pair: the minimum-image shift, fixed while a sweep list lives
     (its spheres move less than SWEEP_SKIN, its pairs are far closer than L/2), so that
@@ -98,7 +98,7 @@ def _image_shifts(x, L, ci, cj):
     return shift
 
 
-@njit(cache=True, inline="always")
+@jit(inline="always")
 def _shifted(x, shift, k, i, j):
     """x_i - x_j - shift[k] and its length."""
     d0 = x[i, 0] - x[j, 0] - shift[k, 0]
@@ -107,7 +107,7 @@ def _shifted(x, shift, k, i, j):
     return d0, d1, d2, np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
 
 
-@njit(cache=True)
+@jit()
 def _measure(x, shift, ci, cj, sep):
     """sep[k] = (separation, R) of every candidate pair; returns the smallest R."""
     r_min = np.inf
@@ -117,7 +117,7 @@ def _measure(x, shift, ci, cj, sep):
     return r_min
 
 
-@njit(cache=True)
+@jit()
 def _closer_than(x, L, ci, cj, r_sel):
     """The candidate pairs (ci, cj) with R < r_sel, in list order."""
     inv_l = 1.0 / L
@@ -127,13 +127,13 @@ def _closer_than(x, L, ci, cj, r_sel):
     return ci[keep], cj[keep]
 
 
-@njit(cache=True)
+@jit()
 def _theta(dz, r):
     """Theta = arccos(|R_z| / R) in [0, pi/2] (0 for coincident centres)."""
     return np.arccos(min(1.0, abs(dz) / r)) if r > 0 else 0.0
 
 
-@njit(cache=True)
+@jit()
 def _gauss_seidel(
     x, L, ci, cj, dc, tol, max_iter, omega, plain, state, sweep_min, max_move, moved, first_r, theta
 ):
@@ -367,7 +367,7 @@ def resolve_overlaps(
     return plan(x, step)
 
 
-@njit(cache=True)
+@jit()
 def _min_image_min(x, L):
     inv_l = 1.0 / L
     best = np.inf

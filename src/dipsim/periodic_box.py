@@ -7,22 +7,23 @@ caller); called from Python they take whole numpy arrays.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from dipsim.jit import jit
 
 
-@njit(cache=True, inline="always")
+@jit(inline="always")
 def image_shift(d, L, inv_l):
     """L rint(d / L): the multiple of L that `minimum_image` removes from d."""
     return L * np.rint(d * inv_l)
 
 
-@njit(cache=True, inline="always")
+@jit(inline="always")
 def minimum_image(d, L, inv_l):
     """d - L rint(d / L), in [-L/2, L/2]: a separation component's nearest image."""
     return d - L * np.rint(d * inv_l)
 
 
-@njit(cache=True, inline="always")
+@jit(inline="always")
 def minimum_image_separation(x, i, j, L, inv_l):
     """The nearest image of x[i] - x[j], x (N, 3): its three components."""
     return (
@@ -32,7 +33,7 @@ def minimum_image_separation(x, i, j, L, inv_l):
     )
 
 
-@njit(cache=True, inline="always")
+@jit(inline="always")
 def wrap_coordinate(v, L):
     """v folded into [0, L) (a value that rounds up to L goes to 0)."""
     w = v - L * np.floor(v / L)

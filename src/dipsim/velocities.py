@@ -18,11 +18,11 @@ the result depends on the positions only, not on when the list was built.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from dipsim.cell_list import VerletList, add_pair
 from dipsim.errors import InputError
 from dipsim.far_field.plan import FarFieldPlan
+from dipsim.jit import jit
 from dipsim.mechanisms import check_mechanism, far_field_pair_functions
 from dipsim.pair.table import R_MIN, pair_functions
 from dipsim.periodic_box import minimum_image
@@ -30,7 +30,7 @@ from dipsim.periodic_box import minimum_image
 NEAR_FIELD_SKIN = 0.3  # units a: Verlet shell of the near-field pair list
 
 
-@njit(cache=True, inline="always")
+@jit(inline="always")
 def _pair_velocity(d0, d1, d2, r, a, b, c):
     """[a cos^2 + b] d + c cos (e - cos d) for the separation (d0, d1, d2) of length r."""
     inv_r = 1.0 / r
@@ -39,7 +39,7 @@ def _pair_velocity(d0, d1, d2, r, a, b, c):
     return radial * d0, radial * d1, radial * d2 + c * cos
 
 
-@njit(cache=True)
+@jit()
 def _pair_velocities(dx, r, a, b, c, out):
     for k in range(dx.shape[0]):
         out[k, 0], out[k, 1], out[k, 2] = _pair_velocity(
@@ -74,7 +74,7 @@ def far_field_coefficients(mechanism: str) -> np.ndarray:
     return np.array([f1 - k4, k4])
 
 
-@njit(cache=True)
+@jit()
 def _closer_than(x, L, ci, cj, r_cut):
     """(k, dx, r) of the listed pairs k with minimum-image R = x_i - x_j shorter than r_cut."""
     inv_l = 1.0 / L
@@ -95,7 +95,7 @@ def _closer_than(x, L, ci, cj, r_cut):
     return sel[:count], dx[:count], r[:count]
 
 
-@njit(cache=True)
+@jit()
 def _scatter(ci, cj, sel, dx, r, exact, far, u):
     """u_i += v, u_j -= v for each selected pair, v the pair velocity of (A, B, C) = exact[:, p]
     minus the far field far[0] r^-2 + far[1] r^-4."""

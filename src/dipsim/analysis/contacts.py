@@ -36,12 +36,12 @@ from __future__ import annotations
 import copy
 
 import numpy as np
-from numba import njit
 
 from dipsim.analysis.blocking import BlockAverage
 from dipsim.cell_list import neighbor_pairs
 from dipsim.contact_log import ANGLE_BIN, ANGLE_BINS, ANGLE_EDGES, ContactLog, bin_of_threshold
 from dipsim.errors import InputError
+from dipsim.jit import jit
 from dipsim.periodic_box import minimum_image
 
 THETA_C = 0.11 * np.pi
@@ -204,7 +204,7 @@ def approach_angles(
     return theta
 
 
-@njit(cache=True)
+@jit()
 def _approach_kernel(before, i, j, positions, L, r_far, max_frames, theta):
     """Each event walks back from frame before[e] until its pair is r_far apart (theta[e])."""
     inv_l = 1.0 / L  # frames are float32: the separations are taken in float64

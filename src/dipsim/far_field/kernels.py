@@ -31,12 +31,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from dipsim.jit import jit
 
 _SQRT_PI = math.sqrt(math.pi)
 
 
-@njit(cache=True, inline="always")
+@jit(inline="always")
 def radial_functions(r, xi, q, c):
     """(F1, F2, F3) of the real-space kernel u = x (F1 + F2 x_z^2) + e x_z F3 at |x| = r > 0.
 
@@ -59,7 +60,7 @@ def radial_functions(r, xi, q, c):
     return f1, f2, f3
 
 
-@njit(cache=True, inline="always")
+@jit(inline="always")
 def pair_velocity(d0, d1, d2, r, xi, q, c):
     """Real-space velocity (u0, u1, u2) at separation (d0, d1, d2), |d| = r > 0."""
     f1, f2, f3 = radial_functions(r, xi, q, c)
@@ -67,7 +68,7 @@ def pair_velocity(d0, d1, d2, r, xi, q, c):
     return radial * d0, radial * d1, radial * d2 + f3 * d2
 
 
-@njit(cache=True)
+@jit()
 def _real_space(dx, xi, q, c, out):
     for p in range(dx.shape[0]):
         d0, d1, d2 = dx[p, 0], dx[p, 1], dx[p, 2]

@@ -29,11 +29,12 @@ import math
 
 import numpy as np
 import scipy.fft
-from numba import njit, prange
+from numba import prange
 
 from dipsim.cell_list import cell_sort
 from dipsim.far_field.kernels import fourier
 from dipsim.far_field.simd import axpy_rows, dot_rows
+from dipsim.jit import jit
 from dipsim.threads import use_threads
 
 
@@ -104,7 +105,7 @@ def padded_width(w: int) -> int:
     return 4 * -(-w // 4)
 
 
-@njit(cache=True, parallel=True, nogil=True)
+@jit(parallel=True, nogil=True)
 def _window_weights(g, coef, w, start, weights):
     """For each particle a and axis d: start[a, d] = j = ceil(g[a, d] - w/2) and the window
     weights weights[a, d, k] = phi(j + k - g[a, d]), k < w (grid points j .. j + w - 1), by
@@ -126,7 +127,7 @@ def _window_weights(g, coef, w, start, weights):
                     out[k] = out[k] * x + coef[i, k]
 
 
-@njit(cache=True, inline="always")
+@jit(inline="always")
 def _window_rows(start, weights, a, n, m, pad, w, stride, offsets, factors):
     """The w^2 grid rows of particle a's window: flat offsets of their first points (axes 0
     and 1 wrapped by index; axis 2 padded: rows of length m, the window from pad +
@@ -143,7 +144,7 @@ def _window_rows(start, weights, a, n, m, pad, w, stride, offsets, factors):
             factors[k0 * w + k1] = f0 * weights[a, 1, k1]
 
 
-@njit(cache=True, parallel=True, nogil=True)
+@jit(parallel=True, nogil=True)
 def _spread(start, weights, n, m, pad, w, grids):
     """grids[c] (flat, rows of length m) = sum of phi phi phi over the particles of chunk c
     (unit strengths; w the window width, weights padded with zeros to whole vectors along
@@ -161,7 +162,7 @@ def _spread(start, weights, n, m, pad, w, grids):
             axpy_rows(grid, offsets, factors, weights[a, 2], n_vec)
 
 
-@njit(cache=True, parallel=True, nogil=True)
+@jit(parallel=True, nogil=True)
 def _fold(grids, n, pad, out):
     """out[..., j] = sum over chunks (in order) of the padded entries at j, j + n, j - n
     (entries from pad + n + pad on are never reached by a window)."""
@@ -178,7 +179,7 @@ def _fold(grids, n, pad, out):
                     o[j] += g[pad + n + j]
 
 
-@njit(cache=True, parallel=True, nogil=True)
+@jit(parallel=True, nogil=True)
 def _pad_fields(f0, f1, f2, pad, out):
     """out[i0, i1, j] = (f0, f1, f2)[i0, i1, (j - pad) mod n] over the padded rows
     (m - pad <= 2n): the three components interleaved."""
@@ -196,7 +197,7 @@ def _pad_fields(f0, f1, f2, pad, out):
                 row[j, 2] = a2[k]
 
 
-@njit(cache=True, inline="always")
+@jit(inline="always")
 def _contract(fields, offsets, factors, sums, n_vec):
     """`simd.dot_rows` with its literal vector count n_vec = ceil(3 w / 4), 3 <= n_vec <= 12
     (w = 4 .. 16): the 3 w values of each window row and up to 3 more. Spelled out: with
@@ -223,7 +224,7 @@ def _contract(fields, offsets, factors, sums, n_vec):
         dot_rows(fields, offsets, factors, sums, 12)
 
 
-@njit(cache=True, parallel=True, nogil=True, fastmath=True)
+@jit(parallel=True, nogil=True, fastmath=True)
 def _interpolate(start, weights, n, m, pad, w, fields, out):
     """out[a, d] = sum over the window of phi phi phi fields[..., d]: the adjoint of `_spread`
     (fields flat, rows of length m, the three components interleaved). Per particle the first

@@ -19,7 +19,6 @@ import math
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from numba import njit
 
 from dipsim.cell_list import check_box, check_positions
 from dipsim.errors import InputError
@@ -27,6 +26,7 @@ from dipsim.far_field.kernels import fourier, pair_velocity
 from dipsim.far_field.mesh import FourierMesh
 from dipsim.far_field.parameters import check_tol, far_field_parameters, strengths
 from dipsim.far_field.real_space import RealSpaceSum
+from dipsim.jit import jit
 from dipsim.periodic_box import minimum_image_separation, wrap
 
 METHODS = ("spectral", "direct")
@@ -38,7 +38,7 @@ _DIRECT_S = 6.5
 # --- direct reference ---------------------------------------------------------------------
 
 
-@njit(cache=True)
+@jit()
 def _direct_real(x, L, xi, q, c, r_cut, n_img, u):
     """Real-space sum over all ordered pairs (alpha, beta) and images n in [-n_img, n_img]^3 of
     the minimum image, r < r_cut (self images included: they cancel)."""

@@ -39,10 +39,10 @@ import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from numba import njit
 
 from dipsim.cell_list import cell_sort, check_box, check_positions
 from dipsim.errors import InputError
+from dipsim.jit import jit
 from dipsim.periodic_box import minimum_image
 
 # Reassociation (vectorized reductions) and contraction (FMA), no assumptions about NaN/inf.
@@ -130,7 +130,7 @@ def kernel_coefficients(degree: int = 12) -> tuple[tuple, tuple]:
     return _KERNELS[degree]
 
 
-@njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
+@jit(inline="always", fastmath=_FAST, error_model="numpy")
 def _horner(z, a):
     """sum_k a[n - k] z^k (a highest degree first; a tuple, so the loop unrolls)."""
     p = a[0]
@@ -139,7 +139,7 @@ def _horner(z, a):
     return p
 
 
-@njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
+@jit(inline="always", fastmath=_FAST, error_model="numpy")
 def exp_neg(u, coef):
     """exp(-u) for 0 <= u <= 64: exp(-u/64)^64, exp(-u/64) from `coef` (_EXP_12: relative
     error ~1e-13 up to u = 50)."""
@@ -152,7 +152,7 @@ def exp_neg(u, coef):
     return p * p
 
 
-@njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
+@jit(inline="always", fastmath=_FAST, error_model="numpy")
 def fast_pair_velocity(d0, d1, d2, r2, xi, q, c, coef):
     """`far_field.kernels.pair_velocity` at separation d, r2 = |d|^2 > 0, with the erfc and exp of
     this module (vectorizable; coef = `kernel_coefficients(degree)`). The radial functions of
@@ -192,7 +192,7 @@ def fast_pair_velocity(d0, d1, d2, r2, xi, q, c, coef):
     return radial * d0, radial * d1, radial * d2 + f3 * d2
 
 
-@njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
+@jit(inline="always", fastmath=_FAST, error_model="numpy")
 def _collect(xa0, xa1, xa2, x0, x1, x2, b0, b1, L, min_image, rc2, k, bi, bd0, bd1, bd2, br2):
     """Append the pairs (a, b), b0 <= b < b1, closer than r_cut to the buffers at k (branch-free:
     every candidate is written, the count advances only for pairs inside); return the count.
@@ -217,7 +217,7 @@ def _collect(xa0, xa1, xa2, x0, x1, x2, b0, b1, L, min_image, rc2, k, bi, bd0, b
     return k
 
 
-@njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
+@jit(inline="always", fastmath=_FAST, error_model="numpy")
 def _flush(a, k, xi, q, c, coef, bi, bd0, bd1, bd2, br2, v0, v1, v2, u0, u1, u2):
     """Evaluate the k buffered pairs of particle a (vectorized loop), add them to u_a and
     subtract each from its u_b."""
@@ -239,7 +239,7 @@ def _flush(a, k, xi, q, c, coef, bi, bd0, bd1, bd2, br2, v0, v1, v2, u0, u1, u2)
     u2[a] += s2
 
 
-@njit(cache=True)
+@jit()
 def _runs(cell, m, L, stencil, run_lo, run_hi, run_shift, run_self):
     """The segments of one cell (cx, cy, cz): for every stencil column (ox, oy, oz_lo, oz_hi),
     the z range cz + oz_lo .. cz + oz_hi split where it wraps around the box, each run with its
@@ -267,7 +267,7 @@ def _runs(cell, m, L, stencil, run_lo, run_hi, run_shift, run_self):
     return count
 
 
-@njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
+@jit(inline="always", fastmath=_FAST, error_model="numpy")
 def _rows(x0, x1, x2, start, m, stencil, max_runs, a_lo, a_hi, L, rc2, xi, q, c, coef, u0, u1,
           u2):  # fmt: skip
     """Pairs (a, b) of the half stencil for a_lo <= a < a_hi (b over all particles), added to
@@ -301,7 +301,7 @@ def _rows(x0, x1, x2, start, m, stencil, max_runs, a_lo, a_hi, L, rc2, xi, q, c,
         c1 += 1
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy")
+@jit(nogil=True, fastmath=_FAST, error_model="numpy")
 def _sum_block(x0, x1, x2, start, m, stencil, max_runs, a_lo, a_hi, L, rc2, xi, q, c, coef, u):
     """The half-stencil pairs of rows a_lo <= a < a_hi, into u (3, n) (sorted order; zeroed
     first). Releases the GIL: several threads may run blocks at once."""
@@ -331,7 +331,7 @@ def row_blocks(n: int, m: int, blocks: int = BLOCKS) -> np.ndarray:
     return bounds
 
 
-@njit(cache=True)
+@jit()
 def _add_blocks(u, order, out):
     """out[order[i], d] = sum over blocks t (in order) of u[t, d, i]."""
     for i in range(u.shape[2]):

@@ -26,6 +26,7 @@ from scipy.interpolate import PPoly, make_interp_spline
 
 from dipsim._version import __version__
 from dipsim.errors import InputError
+from dipsim.jit import jit
 from dipsim.mechanisms import MECHANISMS, check_mechanism, far_field_pair_functions
 from dipsim.provenance import metadata
 
@@ -97,7 +98,7 @@ def load_table(path=TABLE_PATH) -> dict:
     return table
 
 
-@numba.njit(cache=True, parallel=True)
+@jit(parallel=True)
 def _evaluate_splines(r, breaks, coef, lookup, cell, powers, r_min, out):
     """out[c, j] = P_c(log(max(r_j, r_min) - 2)) r_j^-powers[c]: piecewise polynomials with
     coefficients coef[q, interval, c] (highest degree first). The interval comes from a uniform
