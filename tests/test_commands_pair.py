@@ -39,7 +39,10 @@ def test_pair_refuses_to_overwrite(tmp_path, capsys):
 def test_regenerate_reproduces_shipped_table(tmp_path):
     assert main(["pair", "--regenerate", "--out", str(tmp_path)]) == 0
     new, shipped = load_table(tmp_path / "pair_table.npz"), load_table()
-    assert np.array_equal(new["r"], shipped["r"])
+    # nodes r = 2 + exp(s): numpy's exp picks its SIMD path by CPU features and need not round
+    # alike on every CPU (one AMD EPYC gave nodes one ulp, 4.4e-16 at r ~ 2, off the shipped
+    # ones); 4 eps relative covers two ulps of exp plus the rounding of the sum
+    np.testing.assert_allclose(new["r"], shipped["r"], rtol=4 * np.finfo(float).eps, atol=0)
     for name in ("icep", "dep"):
         # same code and tolerance: identical up to the solver's round-off
         assert np.max(np.abs(new[name] - shipped[name])) < shipped["metadata"]["tolerance"]
