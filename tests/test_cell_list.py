@@ -1,12 +1,21 @@
 """Cell list against a brute-force all-pairs minimum-image search (numpy)."""
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
 from dipsim import cell_list
-from dipsim.cell_list import VerletList, add_pair, cell_pairs, cells_per_side, neighbor_pairs
+from dipsim.cell_list import (
+    VerletList,
+    add_pair,
+    cell_pairs,
+    cells_per_side,
+    check_distinct,
+    neighbor_pairs,
+)
 from dipsim.errors import InputError
 
 
@@ -166,3 +175,21 @@ def test_add_pair_is_antisymmetric():
     np.testing.assert_array_equal(a[1] - before[1], [0.5, -2.0, 4.0])
     np.testing.assert_array_equal(a[3] - before[3], [-0.5, 2.0, -4.0])
     np.testing.assert_array_equal(a[[0, 2]], before[[0, 2]])
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_check_distinct_names_a_coincident_pair_iff_brute_force_finds_one(seed):
+    """Points on a coarse grid (so that some coincide, modulo L): check_distinct raises, naming
+    a pair at distance 0, exactly when the all-pairs search finds one."""
+    rng = np.random.default_rng(seed)
+    L = 4.0
+    x = rng.integers(-4, 8, (10, 3)) * 1.0  # integers: x and x + L wrap to the same point
+    d = x[:, None] - x[None]
+    zero = np.all(d - L * np.rint(d / L) == 0.0, axis=-1)
+    coincide = {(i, j) for i, j in zip(*np.nonzero(zero), strict=True) if i < j}
+    if not coincide:
+        check_distinct(x, L)
+        return
+    with pytest.raises(InputError, match=r"spheres \d+ and \d+ coincide") as err:
+        check_distinct(x, L)
+    assert tuple(map(int, re.search(r"(\d+) and (\d+)", str(err.value)).groups())) in coincide

@@ -193,6 +193,16 @@ def test_bad_input(kwargs, match):
         far_field_velocities(**args)
 
 
+@pytest.mark.parametrize("method", ["spectral", "direct"])
+def test_coincident_spheres_are_named(method, rng):
+    """Two spheres at one position: every kernel is singular there (the spectral sum gave
+    non-finite velocities, the direct one, which skips r = 0, finite ones): one InputError."""
+    x, L = hard_spheres(30, 0.2, rng)
+    x[7] = x[3]
+    with pytest.raises(InputError, match=r"^x: spheres 3 and 7 coincide [^\n]*$"):
+        far_field_velocities(x, L, method=method)
+
+
 def test_plan_rejects_a_different_particle_count():
     plan = FarFieldPlan(3, 10.0)
     with pytest.raises(InputError, match="x"):

@@ -101,6 +101,16 @@ def test_cutoff_zero_is_far_field(rng):
     np.testing.assert_allclose(u, dipsim.far_field_velocities(x, L), rtol=0, atol=0)
 
 
+@pytest.mark.parametrize("cutoff", [4.0, 0.0])
+def test_coincident_spheres_are_named(rng, cutoff):
+    """Two spheres at one position: an InputError naming them, with or without the near field
+    (it raised ZeroDivisionError; the far field alone gave non-finite velocities)."""
+    x, L = _suspension(rng, 60, 0.2)
+    x[11] = x[4]
+    with pytest.raises(InputError, match="spheres 4 and 11 coincide"):
+        dipsim.velocities(x, L, near_field_cutoff=cutoff)
+
+
 @pytest.mark.parametrize("cutoff", [1.5, 2.0, 50.0, -1.0])
 def test_bad_cutoff_is_rejected(cutoff):
     with pytest.raises(InputError, match="near_field_cutoff"):

@@ -19,7 +19,7 @@ import numpy as np
 
 from dipsim.errors import InputError
 from dipsim.jit import jit
-from dipsim.periodic_box import minimum_image, wrap_coordinate
+from dipsim.periodic_box import minimum_image, wrap, wrap_coordinate
 
 
 @jit(inline="always")
@@ -53,6 +53,21 @@ def check_positions(x) -> np.ndarray:
     if not np.all(np.isfinite(x)):
         raise InputError("x: positions must be finite")
     return x
+
+
+def check_distinct(x, L: float) -> None:
+    """InputError naming two spheres at the same position (modulo L): every pair kernel is
+    singular there. O(N log N) (a sort), so callers may run it where the O(N^2) pair search
+    would cost too much."""
+    x = wrap(x, L)
+    order = np.lexsort(x.T)
+    same = np.flatnonzero(np.all(x[order[1:]] == x[order[:-1]], axis=1))
+    if same.size:
+        i, j = sorted(int(k) for k in order[same[0] : same[0] + 2])
+        raise InputError(
+            f"x: spheres {i} and {j} coincide (the same position modulo L); the pair "
+            "velocities are singular there"
+        )
 
 
 def cells_per_side(L: float, r_cut: float, reach: int = 1) -> int:

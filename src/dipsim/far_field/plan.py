@@ -20,7 +20,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from dipsim.cell_list import check_box, check_positions
+from dipsim.cell_list import check_box, check_distinct, check_positions
 from dipsim.errors import InputError
 from dipsim.far_field.kernels import fourier, pair_velocity
 from dipsim.far_field.mesh import FourierMesh
@@ -80,6 +80,7 @@ def direct_velocities(x, L: float, q: float, c: float, xi: float | None = None) 
     u = -(2/V) sum_(half space) Im M(k) Im[exp(i k.x_alpha) S(k)].
     """
     x = wrap(x, L)
+    check_distinct(x, L)  # the sums below skip r = 0, so a coincident pair would go unseen
     n = x.shape[0]
     xi = _DIRECT_S / L if xi is None else float(xi)
     r_cut = _DIRECT_S / xi
@@ -146,7 +147,10 @@ class FarFieldPlan:
         work.drain()
         for h in helpers:
             h.result()
-        return work.result() + fourier
+        u = work.result() + fourier
+        if not np.isfinite(u).all():  # a check per step that costs nothing when all is well
+            check_distinct(x, self.L)
+        return u
 
     def real_part(self, x) -> np.ndarray:
         """Real-space sum alone (N, 3) (`far_field.real_space.RealSpaceSum`)."""
