@@ -107,7 +107,7 @@ def bench_far_field(sizes, phi=0.5, tol=1e-6, repeats=5, nthreads=1):
         L = box_side(n, phi)
         x = rng.uniform(0, L, (n, 3))
         t0 = CLOCK()
-        plan = FarFieldPlan(n, L, "dip", tol, nthreads=nthreads)
+        plan = FarFieldPlan(far_field_parameters(n, L, "dip", tol), nthreads=nthreads)
         setup = CLOCK() - t0
         reps = 31 if n <= 1000 else (repeats if n <= 10_000 else 3)
         t_eval = median_time(lambda plan=plan, x=x: plan.evaluate(x), reps)
@@ -134,9 +134,12 @@ def bench_cut_scan(n=1000, phi=0.5, tol=1e-6, nthreads=2, spacings=(0.9, 1.0, 1.
     rng = np.random.default_rng(4)
     L = box_side(n, phi)
     x = rng.uniform(0, L, (n, 3))
-    chosen = FarFieldPlan(n, L, "dip", tol).r_cut
+    chosen = far_field_parameters(n, L, "dip", tol).r_cut
     cuts = [min(L / 2, f * chosen) for f in spacings]
-    plans = [FarFieldPlan(n, L, "dip", tol, r_cut=r, nthreads=nthreads) for r in cuts]
+    plans = [
+        FarFieldPlan(far_field_parameters(n, L, "dip", tol, r_cut=r), nthreads=nthreads)
+        for r in cuts
+    ]
     times = {r: [] for r in cuts}
     for _ in range(5):  # interleaved rounds against drift on a shared machine
         for r, plan in zip(cuts, plans, strict=True):

@@ -62,9 +62,11 @@ def make_model(kind, n, L, nthreads=1):
     if kind == "standin":
         return RandomVelocities().evaluate, np.zeros_like
     if kind == "farfield":
+        from dipsim.far_field.parameters import far_field_parameters
         from dipsim.far_field.plan import FarFieldPlan
 
-        return FarFieldPlan(n, L, "dip", 1e-6, nthreads=nthreads).evaluate, np.zeros_like
+        plan = FarFieldPlan(far_field_parameters(n, L, "dip", 1e-6), nthreads=nthreads)
+        return plan.evaluate, np.zeros_like
     from dipsim.velocities import VelocityModel
 
     model = VelocityModel(n, L, "dip", 1e-6, 4.0, nthreads=nthreads)

@@ -59,7 +59,7 @@ def test_parameters_are_consistent_and_build_the_plan(n, phi, nthreads):
     assert 2 * np.pi * p.m_max / L >= 2 * p.xi * p.s_fourier  # k_max covers the Fourier tail
     assert p.grid == grid_size(p.m_max, p.window_width) >= 2 * p.m_max + 2
     assert min(L / 2, 4 * (L**3 / n) ** (1 / 3)) <= p.r_cut * (1 + 1e-9) <= L / 2 * (1 + 1e-9)
-    plan = FarFieldPlan(n, L, "dip", 1e-6, nthreads=nthreads)
+    plan = FarFieldPlan(far_field_parameters(n, L, "dip", 1e-6), nthreads=nthreads)
     assert plan.parameters == p
     assert (plan.mesh.grid_size, plan.mesh.m_max, plan.mesh.w) == (p.grid, p.m_max, p.window_width)
     assert (plan.r_cut, plan.xi, plan._real.m) == (p.r_cut, p.xi, p.cells)
@@ -72,7 +72,7 @@ def test_the_thread_count_changes_only_the_thread_count(n, phi):
     """One configuration, one trajectory: the cut-off and the mesh must not follow the threads
     (before, the cost model's two-thread branch chose r_cut 17.07 instead of 14.06 at phi 0.1)."""
     L = box_side(n, phi)
-    one, two = (FarFieldPlan(n, L, "dip", 1e-6, nthreads=t) for t in (1, 2))
+    one, two = (FarFieldPlan(far_field_parameters(n, L, "dip", 1e-6), nthreads=t) for t in (1, 2))
     assert one.parameters == two.parameters and (one.nthreads, two.nthreads) == (1, 2)
 
 

@@ -7,13 +7,15 @@ relabelling). Configurations are hard-sphere-like (no pair closer than 2a) so th
 fair velocity scale; they come from pushing random points apart.
 """
 
+import threading
+
 import numpy as np
 import pytest
 
 from dipsim.cell_list import neighbor_pairs
 from dipsim.errors import InputError
 from dipsim.far_field.kernels import real_space
-from dipsim.far_field.parameters import strengths
+from dipsim.far_field.parameters import far_field_parameters, strengths
 from dipsim.far_field.plan import FarFieldPlan, direct_velocities, far_field_velocities
 from dipsim.mechanisms import far_field_pair_functions
 from standins import box_side
@@ -95,7 +97,7 @@ def test_total_velocity_is_zero(method, tol, rng):
 
 def test_translation_leaves_velocities_unchanged(rng):
     x, L = hard_spheres(200, 0.4, rng)
-    plan = FarFieldPlan(len(x), L)
+    plan = FarFieldPlan(far_field_parameters(len(x), L))
     u = plan.evaluate(x)
     shifted = np.mod(x + rng.uniform(-L, L, 3), L)
     assert max_error(plan.evaluate(shifted), u) < 1e-6
@@ -165,7 +167,7 @@ def test_lambda4_family_equals_a_spherical_image_sum(rng):
 
 def test_plan_is_reusable(rng):
     x, L = hard_spheres(100, 0.3, rng)
-    plan = FarFieldPlan(100, L, "icep", tol=1e-6)
+    plan = FarFieldPlan(far_field_parameters(100, L, "icep", 1e-6))
     y = np.mod(x + rng.normal(scale=0.5, size=x.shape), L)
     ref_x = far_field_velocities(x, L, "icep", method="direct")
     ref_y = far_field_velocities(y, L, "icep", method="direct")
@@ -203,8 +205,21 @@ def test_coincident_spheres_are_named(method, rng):
         far_field_velocities(x, L, method=method)
 
 
+def test_plan_is_built_from_its_parameters_and_closes_its_threads(rng):
+    """FarFieldPlan(FarFieldParameters): a context manager whose exit ends its pool threads;
+    closed, it gives the same velocities on the calling thread (bitwise, as for any count)."""
+    x, L = hard_spheres(100, 0.3, rng)
+    before = threading.active_count()
+    with FarFieldPlan(far_field_parameters(100, L), nthreads=4) as plan:
+        u = plan.evaluate(x)
+        assert threading.active_count() > before  # two pool threads ran real-space blocks
+    assert threading.active_count() == before
+    assert np.array_equal(plan.evaluate(x), u)
+    assert plan.parameters == far_field_parameters(100, L)
+
+
 def test_plan_rejects_a_different_particle_count():
-    plan = FarFieldPlan(3, 10.0)
+    plan = FarFieldPlan(far_field_parameters(3, 10.0))
     with pytest.raises(InputError, match="x"):
         plan.evaluate(np.zeros((4, 3)))
 
@@ -216,7 +231,7 @@ def test_cubic_box_given_as_three_equal_sides(rng):
 
 def test_real_and_fourier_parts_add_up(rng):
     x, L = hard_spheres(50, 0.3, rng)
-    plan = FarFieldPlan(50, L)
+    plan = FarFieldPlan(far_field_parameters(50, L))
     total = plan.real_part(x) + plan.fourier_part(x)
     np.testing.assert_allclose(plan.evaluate(x), total, rtol=0, atol=1e-13 * np.abs(total).max())
 
@@ -235,5 +250,8 @@ def test_spectral_matches_direct_at_larger_n(phi, rng):
 def test_velocities_do_not_depend_on_the_thread_count(rng):
     """Bitwise: 1 thread, 2 (real space and mesh side by side) and 3 (then 1 + 2)."""
     x, L = hard_spheres(300, 0.4, rng)
-    u = [FarFieldPlan(300, L, "dip", 1e-6, nthreads=t).evaluate(x) for t in (1, 2, 3)]
+    u = [
+        FarFieldPlan(far_field_parameters(300, L, "dip", 1e-6), nthreads=t).evaluate(x)
+        for t in (1, 2, 3)
+    ]
     assert np.array_equal(u[0], u[1]) and np.array_equal(u[0], u[2])

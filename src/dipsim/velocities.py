@@ -21,6 +21,7 @@ import numpy as np
 
 from dipsim.cell_list import VerletList, add_pair
 from dipsim.errors import InputError
+from dipsim.far_field.parameters import far_field_parameters
 from dipsim.far_field.plan import FarFieldPlan
 from dipsim.jit import jit
 from dipsim.mechanisms import check_mechanism, far_field_pair_functions
@@ -139,7 +140,8 @@ class VelocityModel:
 
     Holds the far-field plan (Ewald parameters, mesh) so a time step only pays for
     ``evaluate``. ``near_field_cutoff`` = 0 switches the near-field corrections off.
-    ``nthreads``: threads of the far field (the velocities are bitwise the same for any).
+    ``nthreads``: threads of the far field (the velocities are bitwise the same for any). A
+    context manager, like its `FarFieldPlan`: leaving it (or `close`) ends the plan's threads.
     """
 
     def __init__(
@@ -161,11 +163,20 @@ class VelocityModel:
         self.n_particles = int(n_particles)
         self.box_length = float(box_length)
         self.near_field_cutoff = float(near_field_cutoff)
-        self.far_field = FarFieldPlan(
-            n_particles, box_length, mechanism=mechanism, tol=tol, nthreads=nthreads
-        )
+        parameters = far_field_parameters(n_particles, box_length, mechanism, tol)
+        self.far_field = FarFieldPlan(parameters, nthreads=nthreads)
         if self.near_field_cutoff:
             self._near = NearField(box_length, mechanism, near_field_cutoff)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self) -> None:
+        """End the far field's pool threads (`FarFieldPlan.close`)."""
+        self.far_field.close()
 
     def near_field(self, x: np.ndarray) -> np.ndarray:
         """Sum of the near-field corrections on each particle (N, 3)."""

@@ -24,7 +24,12 @@ from dipsim.cell_list import check_box, check_distinct, check_positions
 from dipsim.errors import InputError
 from dipsim.far_field.kernels import fourier, pair_velocity
 from dipsim.far_field.mesh import FourierMesh
-from dipsim.far_field.parameters import check_tol, far_field_parameters, strengths
+from dipsim.far_field.parameters import (
+    FarFieldParameters,
+    check_tol,
+    far_field_parameters,
+    strengths,
+)
 from dipsim.far_field.real_space import RealSpaceSum
 from dipsim.jit import jit
 from dipsim.periodic_box import minimum_image_separation, wrap
@@ -101,27 +106,17 @@ def direct_velocities(x, L: float, q: float, c: float, xi: float | None = None) 
 
 
 class FarFieldPlan:
-    """Reusable set-up of the spectral far field for n particles in a cubic box of side L.
-
-    Every parameter comes from `far_field.parameters.far_field_parameters` (the accuracy
-    budget, r_cut from the cost model, the mesh), kept as ``parameters``; the real-space sum
-    and the mesh (`mesh`, a `far_field.mesh.FourierMesh`) are built from it once. r_cut
-    overrides the cut-off; nthreads: threads (with two or more, the real-space row blocks are
-    shared out while the mesh runs, see `evaluate`; the velocities are bitwise the same for
-    any number).
+    """Reusable set-up of the spectral far field, built from a `FarFieldParameters`
+    (`far_field.parameters.far_field_parameters`: the accuracy budget, r_cut from the cost
+    model, the mesh), kept as ``parameters``; the real-space sum and the mesh (`mesh`, a
+    `far_field.mesh.FourierMesh`) are built from it once. nthreads: threads (with two or more,
+    the real-space row blocks are shared out while the mesh runs, see `evaluate`; the velocities
+    are bitwise the same for any number). A context manager: leaving it (or `close`) ends the
+    pool threads; a closed plan still evaluates, on the calling thread.
     """
 
-    def __init__(
-        self,
-        n: int,
-        L,
-        mechanism: str = "dip",
-        tol: float = 1e-6,
-        *,
-        r_cut: float | None = None,
-        nthreads: int = 1,
-    ):
-        p = self.parameters = far_field_parameters(n, L, mechanism, tol, r_cut)
+    def __init__(self, parameters: FarFieldParameters, *, nthreads: int = 1):
+        p = self.parameters = parameters
         if int(nthreads) < 1:
             raise InputError(f"nthreads: must be a positive integer, got {nthreads}")
         self.n, self.L, self.tol, self.mechanism = p.n, p.box_length, p.tol, p.mechanism
@@ -138,6 +133,18 @@ class FarFieldPlan:
         window = (p.window_width, p.window_beta)
         mesh_threads = self.nthreads - self._helpers
         self.mesh = FourierMesh(p.box_length, p.xi, p.q, p.c, p.m_max, *window, mesh_threads)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self) -> None:
+        """End the pool threads (waiting for them); the plan goes on without them."""
+        if self._pool is not None:
+            self._pool.shutdown()
+        self._pool, self._helpers = None, 0
 
     def evaluate(self, x) -> np.ndarray:
         """Far-field velocities (N, 3) at positions x (N, 3) (any real values: wrapped)."""
@@ -174,5 +181,5 @@ def far_field_velocities(x, L, mechanism: str = "dip", tol: float = 1e-6, method
     if method == "direct":
         return direct_velocities(x, L, q, c)
     if method == "spectral":
-        return FarFieldPlan(x.shape[0], L, mechanism, tol).evaluate(x)
+        return FarFieldPlan(far_field_parameters(x.shape[0], L, mechanism, tol)).evaluate(x)
     raise InputError(f"method: {method!r} is not one of {', '.join(METHODS)}")
