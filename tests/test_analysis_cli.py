@@ -13,6 +13,7 @@ from dipsim.cli import main
 from dipsim.contact_log import ContactLog
 from dipsim.errors import EXIT_USAGE, InputError
 from dipsim.records import Trajectory
+from dipsim.schema import CURVES_VERSION, SUMMARY_VERSION, VERSION_KEY
 from dipsim.trajectory import TrajectoryWriter, read_trajectory
 
 L = 10.0
@@ -169,7 +170,8 @@ def test_analyze_writes_curves_with_the_documented_keys(run_dir):
     _, results = summarize(read_trajectory(run_dir / "trajectory.gsd"))
     expected = curve_arrays(results)
     with np.load(run_dir / "analysis" / "curves.npz") as c:
-        assert set(c.files) == CURVE_KEYS
+        assert set(c.files) == CURVE_KEYS | {VERSION_KEY}
+        assert tuple(c[VERSION_KEY]) == CURVES_VERSION
         T = len(c["msd_lag_time"])
         assert c["msd"].shape == (T, 3) and c["msd_window"].shape == (2,)
         n_r, n_z = len(c["pair_r_edges"]) - 1, len(c["pair_z_edges"]) - 1
@@ -184,6 +186,7 @@ def test_analyze_writes_curves_with_the_documented_keys(run_dir):
 def test_run_analysis_returns_what_it_writes(run_dir):
     summary, results = run_analysis(run_dir, figures=False)
     assert json.loads((run_dir / "analysis" / "summary.json").read_text()) == summary
+    assert summary[VERSION_KEY] == list(SUMMARY_VERSION)
     assert {"msd", "pair_distribution", "occupancy"} <= set(results)
 
 

@@ -1,6 +1,7 @@
 """`dipsim report`: seed averaging, the changeover distance, fig. 10a with and without the pair
 functions, and a report of a partly finished sweep (one point run in-process, stand-in model)."""
 
+import json
 import math
 import os
 import shutil
@@ -12,7 +13,15 @@ import tomli_w
 
 import dipsim
 from dipsim.cli import main
-from dipsim.layout import CONFIGS, CURVES_FILE, SWEEP_FILE, TRAJECTORY
+from dipsim.layout import (
+    ANALYSIS_DIR,
+    CONFIGS,
+    CURVES_FILE,
+    STATUS_FILE,
+    SUMMARY_FILE,
+    SWEEP_FILE,
+    TRAJECTORY,
+)
 from dipsim.mechanisms import far_field_pair_functions
 from dipsim.pair.table import PAIR_SEPARATIONS, changeover_distance
 from dipsim.report import Data, Group, PointResult, render
@@ -129,6 +138,59 @@ def test_report_of_nothing_is_one_line_exit_2(tmp_path, capsys):
     assert main(["report", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "no analysed points" in err
+
+
+def _copy(partial_sweep, tmp_path) -> Path:
+    shutil.copytree(partial_sweep, tmp_path / "sweep")
+    return tmp_path / "sweep"
+
+
+def _set_version(analysis: Path, name: str, version) -> None:
+    if name == SUMMARY_FILE:
+        summary = json.loads((analysis / name).read_text())
+        (analysis / name).write_text(json.dumps({**summary, "schema_version": version}))
+    else:
+        with np.load(analysis / name) as f:
+            curves = {k: f[k] for k in f.files}
+        np.savez(analysis / name, **{**curves, "schema_version": np.array(version)})
+
+
+@pytest.mark.parametrize("name", [SUMMARY_FILE, CURVES_FILE])
+def test_report_reads_a_newer_minor_and_refuses_a_newer_major_in_one_line(
+    partial_sweep, tmp_path, capsys, name
+):
+    """Schema versions (dipsim.schema): a minor only adds entries, a major changes them."""
+    sweep_dir = _copy(partial_sweep, tmp_path)
+    analysis = sweep_dir / "phi0.3" / ANALYSIS_DIR
+    _set_version(analysis, name, [1, 7])
+    assert main(["report", str(sweep_dir)]) == 0
+    _set_version(analysis, name, [2, 0])
+    before = (sweep_dir / "report" / "report.md").read_bytes()
+    assert main(["report", str(sweep_dir)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert f"{analysis / name}: schema version 2.0; this dipsim reads 1.x" in err
+    assert (sweep_dir / "report" / "report.md").read_bytes() == before
+
+
+@pytest.mark.parametrize(
+    ("name", "damage"),
+    [
+        (f"phi0.3/{ANALYSIS_DIR}/{SUMMARY_FILE}", b'{"D_xx": {"val'),  # cut short
+        (f"phi0.3/{ANALYSIS_DIR}/{SUMMARY_FILE}", b"[1, 2]"),
+        (f"phi0.3/{ANALYSIS_DIR}/{CURVES_FILE}", b"PK\x03\x04 cut short"),
+        (STATUS_FILE, b"\xff\xfe not text"),
+        (STATUS_FILE, b'{"points": [{"name": "phi0.1"}]}'),
+    ],
+)
+def test_report_of_a_damaged_file_is_one_line_naming_it(
+    partial_sweep, tmp_path, capsys, name, damage
+):
+    sweep_dir = _copy(partial_sweep, tmp_path)
+    (sweep_dir / name).write_bytes(damage)
+    assert main(["report", str(sweep_dir)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{sweep_dir / name}: damaged" in err, err
 
 
 def test_exported_results_redraw_the_report_without_trajectories(partial_sweep, tmp_path):

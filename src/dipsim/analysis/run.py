@@ -33,6 +33,7 @@ from dipsim.layout import (
 )
 from dipsim.records import Trajectory
 from dipsim.rundir import read_checkpoint
+from dipsim.schema import CURVES_VERSION, SUMMARY_VERSION, VERSION_KEY
 from dipsim.trajectory import read_trajectory
 
 
@@ -94,7 +95,8 @@ def run_analysis(run_dir, params: AnalysisParameters | None = None, figures: boo
     """Analyse RUN_DIR -> (summary, results) of :func:`summarize`.
 
     Writes RUN_DIR/analysis/: the figures (unless ``figures`` is False), ``summary.json`` and
-    ``curves.npz`` (:func:`dipsim.analysis.curves.curve_arrays`).
+    ``curves.npz`` (:func:`dipsim.analysis.curves.curve_arrays`), each with its schema version
+    (`dipsim.schema`).
     """
     summary, results = summarize(load(run_dir), params)
     if (Path(run_dir) / CONFIG).is_file():  # differs from provenance.run.config if extended
@@ -110,9 +112,10 @@ def run_analysis(run_dir, params: AnalysisParameters | None = None, figures: boo
     out.mkdir(exist_ok=True)
     if figures:
         _figures(results, out)
+    summary[VERSION_KEY] = list(SUMMARY_VERSION)
     text = json.dumps(summary, indent=2, sort_keys=True) + "\n"
     atomic_write(out / SUMMARY_FILE, text.encode())
     buffer = io.BytesIO()
-    np.savez(buffer, **curve_arrays(results))
+    np.savez(buffer, **curve_arrays(results), **{VERSION_KEY: np.array(CURVES_VERSION)})
     atomic_write(out / CURVES_FILE, buffer.getvalue())
     return summary, results

@@ -10,14 +10,16 @@ from __future__ import annotations
 
 import json
 import math
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from dipsim.errors import InputError
-from dipsim.layout import STATUS_FILE, SWEEP_FILE
-from dipsim.sweep import CURVES, Sweep, SweepPoint, load_sweep
+from dipsim.layout import ANALYSIS_DIR, CURVES_FILE, STATUS_FILE, SUMMARY_FILE, SWEEP_FILE
+from dipsim.schema import CURVES_VERSION, SUMMARY_VERSION, VERSION_KEY, check_version
+from dipsim.sweep import Sweep, SweepPoint, load_sweep
 
 
 @dataclass(frozen=True)
@@ -87,6 +89,43 @@ class Group:
         )
 
 
+def _json(path: Path):
+    try:
+        return json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise InputError(f"{path}: damaged, not JSON ({err})") from None
+
+
+def read_summary(path: Path) -> dict:
+    """A point's analysis/summary.json; InputError (one line naming it) when damaged or of a
+    schema this dipsim does not read (`dipsim.schema`)."""
+    summary = _json(path)
+    if not isinstance(summary, dict):
+        raise InputError(f"{path}: damaged, not a summary (a JSON {type(summary).__name__})")
+    check_version(path, summary.get(VERSION_KEY), SUMMARY_VERSION)
+    return summary
+
+
+def read_curves(path: Path) -> dict:
+    """A point's analysis/curves.npz as {name: array}; InputError as for `read_summary`."""
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            curves = {k: f[k] for k in f.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+        raise InputError(f"{path}: damaged, not a readable .npz ({err})") from None
+    check_version(path, curves.pop(VERSION_KEY, None), CURVES_VERSION)
+    return curves
+
+
+def _failures(path: Path) -> dict[str, str]:
+    """{point name: error} of the failed points in the sweep's status.json."""
+    status = _json(path)
+    try:
+        return {p["name"]: p["error"] for p in status["points"] if p["status"] == "failed"}
+    except (TypeError, KeyError) as err:
+        raise InputError(f"{path}: damaged, not a sweep status ({err!r} missing)") from None
+
+
 def collect(sweep_dir) -> tuple[Sweep, list[PointResult], list[tuple[str, str]]]:
     """(sweep, analysed points, [(name, why not)] for the points without results)."""
     sweep_dir = Path(sweep_dir)
@@ -95,17 +134,14 @@ def collect(sweep_dir) -> tuple[Sweep, list[PointResult], list[tuple[str, str]]]
     sweep = load_sweep(sweep_dir / SWEEP_FILE)
     errors = {}
     if (sweep_dir / STATUS_FILE).is_file():
-        status = json.loads((sweep_dir / STATUS_FILE).read_text())
-        errors = {p["name"]: p["error"] for p in status["points"] if p["status"] == "failed"}
+        errors = _failures(sweep_dir / STATUS_FILE)
     results, missing = [], []
     for p in sweep.points:
-        analysis = sweep_dir / p.name / "analysis"
-        if not (analysis / CURVES).is_file() or not (analysis / "summary.json").is_file():
+        analysis = sweep_dir / p.name / ANALYSIS_DIR
+        if not (analysis / CURVES_FILE).is_file() or not (analysis / SUMMARY_FILE).is_file():
             missing.append((p.name, errors.get(p.name, "not analysed (run dipsim sweep)")))
             continue
-        summary = json.loads((analysis / "summary.json").read_text())
-        with np.load(analysis / CURVES, allow_pickle=False) as f:
-            curves = {k: f[k] for k in f.files}
+        summary, curves = read_summary(analysis / SUMMARY_FILE), read_curves(analysis / CURVES_FILE)
         results.append(PointResult(p, sweep_dir / p.name, summary, curves))
     if not results:
         raise InputError(f"SWEEP_DIR = {sweep_dir}: no analysed points; run dipsim sweep first")
