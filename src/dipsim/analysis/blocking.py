@@ -28,10 +28,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from dipsim.analysis.base import Analysis
 from dipsim.errors import InputError
 
 
-class BlockAverage:
+class BlockAverage(Analysis):
     """Mean of a stationary series and its standard error by Flyvbjerg–Petersen blocking."""
 
     def __init__(self, min_blocks: int = 8):

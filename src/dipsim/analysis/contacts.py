@@ -37,6 +37,7 @@ import copy
 
 import numpy as np
 
+from dipsim.analysis.base import Analysis
 from dipsim.analysis.blocking import BlockAverage
 from dipsim.cell_list import neighbor_pairs
 from dipsim.contact_log import ANGLE_BIN, ANGLE_BINS, ANGLE_EDGES, ContactLog, bin_of_threshold
@@ -61,7 +62,7 @@ def _check_theta_c(theta_c: float) -> float:
     return float(theta_c)
 
 
-class ContactStatistics:
+class ContactStatistics(Analysis):
     """Total, attractive and repulsive contacts per step and per particle; repulsive fraction.
 
     ``compute`` takes the contact log (``per_step`` and ``onset``), ``compute_shell`` the
@@ -223,7 +224,7 @@ def _approach_kernel(before, i, j, positions, L, r_far, max_frames, theta):
             k -= 1
 
 
-class ContactAngles:
+class ContactAngles(Analysis):
     """P(Theta) of contacts on the angle classes ANGLE_EDGES (density over [0, pi/2])."""
 
     def compute(self, log: ContactLog, first_step: int, last_step: int) -> ContactAngles:

@@ -13,6 +13,7 @@ import copy
 import numpy as np
 from scipy.spatial import cKDTree
 
+from dipsim.analysis.base import Analysis
 from dipsim.analysis.blocking import BlockAverage
 from dipsim.errors import InputError
 from dipsim.periodic_box import wrap
@@ -27,7 +28,7 @@ def nearest_neighbor_distances(x, box_length: float) -> np.ndarray:
     return d[:, 1]
 
 
-class MinimumSeparation:
+class MinimumSeparation(Analysis):
     """Mean nearest-neighbour distance over particles and frames (F, N, 3), with its error."""
 
     def __init__(self, blocking: BlockAverage | None = None):

@@ -40,6 +40,7 @@ import numpy as np
 import scipy.fft
 from scipy.signal import fftconvolve
 
+from dipsim.analysis.base import Analysis
 from dipsim.analysis.blocking import BlockAverage
 from dipsim.errors import InputError
 
@@ -103,7 +104,7 @@ def local_slopes(lag_time, msd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return grid[1:], np.asarray(lag_time)[grid[1:]], slope
 
 
-class MeanSquaredDisplacement:
+class MeanSquaredDisplacement(Analysis):
     """MSD per axis, diffusive window, D_xx, D_yy, D_zz with block-averaged standard errors.
 
     window: (t_start, t_end) in a/U0, or None to find it (module docstring).

@@ -21,6 +21,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.stats import poisson
 
+from dipsim.analysis.base import Analysis
 from dipsim.errors import InputError
 from dipsim.periodic_box import wrap
 
@@ -58,7 +59,7 @@ def _fit_exponent(mean_counts, sigma):
     return beta, np.exp(log_a)
 
 
-class Occupancy:
+class Occupancy(Analysis):
     """Occupancy statistics of random cubic cells in frames (F, N, 3)."""
 
     def __init__(self, mean_counts=None, n_cells: int = 1000, seed: int = 0, n_groups: int = 10):

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from dipsim.analysis.base import Analysis
 from dipsim.errors import InputError
 from dipsim.periodic_box import minimum_image_vectors, wrap
 
@@ -32,7 +33,7 @@ def minimum_image_pairs(x, box_length: float, r_cut: float):
     return i, j, minimum_image_vectors(dx, box_length)
 
 
-class PairDistribution:
+class PairDistribution(Analysis):
     """p(r, z) on a grid 0 <= r < extent, -extent <= z < extent with square bins."""
 
     def __init__(self, extent: float = 5.0, bin_width: float = 0.1, n_groups: int = 10):

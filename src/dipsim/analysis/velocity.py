@@ -20,11 +20,12 @@ import copy
 
 import numpy as np
 
+from dipsim.analysis.base import Analysis
 from dipsim.analysis.blocking import BlockAverage
 from dipsim.errors import InputError
 
 
-class VelocityStatistics:
+class VelocityStatistics(Analysis):
     """Per-axis mean and standard deviation of velocities (F, N, 3), block-averaged errors."""
 
     def __init__(self, blocking: BlockAverage | None = None):
