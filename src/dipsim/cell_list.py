@@ -16,13 +16,13 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from numba import njit
 
 from dipsim.errors import InputError
-from dipsim.periodic_box import minimum_image, wrap_coordinate
+from dipsim.jit import jit
+from dipsim.periodic_box import minimum_image, wrap, wrap_coordinate
 
 
-@njit(cache=True, inline="always")
+@jit(inline="always")
 def add_pair(a, i, j, v0, v1, v2):
     """a[i] += v, a[j] -= v: the antisymmetric update of one pair (rows of an (N, 3) array)."""
     a[i, 0] += v0
@@ -55,6 +55,21 @@ def check_positions(x) -> np.ndarray:
     return x
 
 
+def check_distinct(x, L: float) -> None:
+    """InputError naming two spheres at the same position (modulo L): every pair kernel is
+    singular there. O(N log N) (a sort), so callers may run it where the O(N^2) pair search
+    would cost too much."""
+    x = wrap(x, L)
+    order = np.lexsort(x.T)
+    same = np.flatnonzero(np.all(x[order[1:]] == x[order[:-1]], axis=1))
+    if same.size:
+        i, j = sorted(int(k) for k in order[same[0] : same[0] + 2])
+        raise InputError(
+            f"x: spheres {i} and {j} coincide (the same position modulo L); the pair "
+            "velocities are singular there"
+        )
+
+
 def cells_per_side(L: float, r_cut: float, reach: int = 1) -> int:
     """m cells per side, of width L/m >= r_cut/reach, so that pairs closer than r_cut lie within
     `reach` cells of each other; 1 (all pairs, minimum image) when fewer than 2 reach + 1 fit
@@ -63,7 +78,7 @@ def cells_per_side(L: float, r_cut: float, reach: int = 1) -> int:
     return m if m >= 2 * reach + 1 else 1
 
 
-@njit(cache=True, nogil=True)
+@jit(nogil=True)
 def _cell_sort(x, L, m):
     """Wrap x into [0, L)^3 and sort by cell: (positions in cell order, order, cell starts)."""
     n = x.shape[0]
@@ -123,7 +138,7 @@ def cell_pairs(m: int, reach: int = 1):
     return pairs, shift
 
 
-@njit(cache=True)
+@jit()
 def _pairs(xs, order, start, cpairs, shifts, L, rc2, ii, jj, dd, rr, count, resume):
     """Append pairs closer than sqrt(rc2) (distances too if rr is not empty) from pair number
     ``count`` on, until the buffers are full; return the new count. ``resume`` = (cell pair,
@@ -216,7 +231,7 @@ def neighbor_pairs(x, L, r_cut: float, return_distances: bool = False):
     return (*out, bufs[3][:count]) if return_distances else out
 
 
-@njit(cache=True)
+@jit()
 def _max_move2(x, ref, L):
     """Largest squared minimum-image displacement x - ref."""
     inv_l = 1.0 / L

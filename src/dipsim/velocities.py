@@ -18,11 +18,12 @@ the result depends on the positions only, not on when the list was built.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from dipsim.cell_list import VerletList, add_pair
 from dipsim.errors import InputError
+from dipsim.far_field.parameters import far_field_parameters
 from dipsim.far_field.plan import FarFieldPlan
+from dipsim.jit import jit
 from dipsim.mechanisms import check_mechanism, far_field_pair_functions
 from dipsim.pair.table import R_MIN, pair_functions
 from dipsim.periodic_box import minimum_image
@@ -30,7 +31,7 @@ from dipsim.periodic_box import minimum_image
 NEAR_FIELD_SKIN = 0.3  # units a: Verlet shell of the near-field pair list
 
 
-@njit(cache=True, inline="always")
+@jit(inline="always")
 def _pair_velocity(d0, d1, d2, r, a, b, c):
     """[a cos^2 + b] d + c cos (e - cos d) for the separation (d0, d1, d2) of length r."""
     inv_r = 1.0 / r
@@ -39,7 +40,7 @@ def _pair_velocity(d0, d1, d2, r, a, b, c):
     return radial * d0, radial * d1, radial * d2 + c * cos
 
 
-@njit(cache=True)
+@jit()
 def _pair_velocities(dx, r, a, b, c, out):
     for k in range(dx.shape[0]):
         out[k, 0], out[k, 1], out[k, 2] = _pair_velocity(
@@ -74,7 +75,7 @@ def far_field_coefficients(mechanism: str) -> np.ndarray:
     return np.array([f1 - k4, k4])
 
 
-@njit(cache=True)
+@jit()
 def _closer_than(x, L, ci, cj, r_cut):
     """(k, dx, r) of the listed pairs k with minimum-image R = x_i - x_j shorter than r_cut."""
     inv_l = 1.0 / L
@@ -95,7 +96,7 @@ def _closer_than(x, L, ci, cj, r_cut):
     return sel[:count], dx[:count], r[:count]
 
 
-@njit(cache=True)
+@jit()
 def _scatter(ci, cj, sel, dx, r, exact, far, u):
     """u_i += v, u_j -= v for each selected pair, v the pair velocity of (A, B, C) = exact[:, p]
     minus the far field far[0] r^-2 + far[1] r^-4."""
@@ -139,7 +140,8 @@ class VelocityModel:
 
     Holds the far-field plan (Ewald parameters, mesh) so a time step only pays for
     ``evaluate``. ``near_field_cutoff`` = 0 switches the near-field corrections off.
-    ``nthreads``: threads of the far field (the velocities are bitwise the same for any).
+    ``nthreads``: threads of the far field (the velocities are bitwise the same for any). A
+    context manager, like its `FarFieldPlan`: leaving it (or `close`) ends the plan's threads.
     """
 
     def __init__(
@@ -161,11 +163,20 @@ class VelocityModel:
         self.n_particles = int(n_particles)
         self.box_length = float(box_length)
         self.near_field_cutoff = float(near_field_cutoff)
-        self.far_field = FarFieldPlan(
-            n_particles, box_length, mechanism=mechanism, tol=tol, nthreads=nthreads
-        )
+        parameters = far_field_parameters(n_particles, box_length, mechanism, tol)
+        self.far_field = FarFieldPlan(parameters, nthreads=nthreads)
         if self.near_field_cutoff:
             self._near = NearField(box_length, mechanism, near_field_cutoff)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self) -> None:
+        """End the far field's pool threads (`FarFieldPlan.close`)."""
+        self.far_field.close()
 
     def near_field(self, x: np.ndarray) -> np.ndarray:
         """Sum of the near-field corrections on each particle (N, 3)."""

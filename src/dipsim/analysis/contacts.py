@@ -45,12 +45,13 @@ from __future__ import annotations
 import copy
 
 import numpy as np
-from numba import njit
 
+from dipsim.analysis.base import Analysis
 from dipsim.analysis.blocking import BlockAverage
 from dipsim.cell_list import neighbor_pairs
 from dipsim.contact_log import ANGLE_BIN, ANGLE_BINS, ANGLE_EDGES, ContactLog, bin_of_threshold
 from dipsim.errors import InputError
+from dipsim.jit import jit
 from dipsim.pair.table import R_MIN, radial_velocity
 from dipsim.periodic_box import minimum_image
 
@@ -80,7 +81,7 @@ def _check_theta_c(theta_c: float) -> float:
     return float(theta_c)
 
 
-class ContactStatistics:
+class ContactStatistics(Analysis):
     """Total, attractive and repulsive contacts per step and per particle; repulsive fraction.
 
     ``compute`` takes the contact log (``per_step`` and ``onset``), ``compute_shell`` the
@@ -234,7 +235,7 @@ def approach_pairs(
     return R, theta
 
 
-@njit(cache=True)
+@jit()
 def _approach_kernel(before, i, j, positions, L, r_far, max_frames, R, theta):
     """Each event walks back from frame before[e] until its pair is r_far apart (R[e],
     theta[e])."""
@@ -255,7 +256,7 @@ def _approach_kernel(before, i, j, positions, L, r_far, max_frames, R, theta):
             k -= 1
 
 
-class ContactAngles:
+class ContactAngles(Analysis):
     """P(Theta) of contacts on the angle classes ANGLE_EDGES (density over [0, pi/2])."""
 
     def compute(self, log: ContactLog, first_step: int, last_step: int) -> ContactAngles:

@@ -35,6 +35,7 @@ from dipsim.layout import (
 )
 from dipsim.records import Trajectory
 from dipsim.rundir import ran_config, read_checkpoint
+from dipsim.schema import CURVES_VERSION, SUMMARY_VERSION, VERSION_KEY
 from dipsim.trajectory import check_trajectory, frame_count, read_trajectory
 
 
@@ -102,11 +103,13 @@ def run_analysis(run_dir, params: AnalysisParameters | None = None, figures: boo
     """Analyse RUN_DIR -> (summary, results) of :func:`summarize`.
 
     Writes RUN_DIR/analysis/: the figures (unless ``figures`` is False), ``summary.json`` and
-    ``curves.npz`` (:func:`dipsim.analysis.curves.curve_arrays`).
+    ``curves.npz`` (:func:`dipsim.analysis.curves.curve_arrays`), each with its schema version
+    (`dipsim.schema`).
     """
+    config = ran_config(run_dir)  # first: a run directory whose files disagree is refused
     summary, results = summarize(load(run_dir), params)
-    if (config := ran_config(run_dir)) is not None:  # differs from provenance.run.config if
-        summary["provenance"]["run_config"] = config.to_dict()  # extended
+    if config is not None:  # differs from provenance.run.config if extended
+        summary["provenance"]["run_config"] = config.to_dict()
     summary["run_finished"] = finished = run_finished(run_dir)
     if finished is False:
         print(
@@ -118,9 +121,10 @@ def run_analysis(run_dir, params: AnalysisParameters | None = None, figures: boo
     out.mkdir(exist_ok=True)
     if figures:
         _figures(results, out)
+    summary[VERSION_KEY] = list(SUMMARY_VERSION)
     text = json.dumps(summary, indent=2, sort_keys=True) + "\n"
     atomic_write(out / SUMMARY_FILE, text.encode())
     buffer = io.BytesIO()
-    np.savez(buffer, **curve_arrays(results))
+    np.savez(buffer, **curve_arrays(results), **{VERSION_KEY: np.array(CURVES_VERSION)})
     atomic_write(out / CURVES_FILE, buffer.getvalue())
     return summary, results
