@@ -376,6 +376,21 @@ def test_checkpoint_of_an_unknown_version_is_refused_and_version_1_resumes(refer
     assert_same_frames(out / TRAJECTORY, ref / TRAJECTORY)
 
 
+def test_a_run_begun_in_another_trajectory_schema_is_not_resumed(reference, tmp_path, monkeypatch):
+    """A run goes on only in the schema this dipsim writes (schema-1 runs are analysed, not
+    continued): one line naming the file and both schemas, nothing touched; --force starts over."""
+    import dipsim.rundir
+
+    cfg, _ = reference
+    out = tmp_path / "run"
+    interrupted_run(cfg, out, at=20)
+    before = snapshot(out)
+    monkeypatch.setattr(dipsim.rundir, "SCHEMA_VERSION", 3)  # as if dipsim now wrote schema 3
+    with pytest.raises(InputError, match=r"trajectory schema 2, this dipsim writes schema 3"):
+        run(cfg, out)
+    assert snapshot(out) == before
+
+
 def test_resume_with_another_thread_count_is_bitwise_equal(tmp_path):
     """The production model (far field on 2 threads), interrupted, resumed on 1 thread: the
     same trajectory as an uninterrupted 1-thread run (the far field's work blocks are fixed)."""

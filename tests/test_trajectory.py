@@ -3,6 +3,7 @@
 import dataclasses
 import os
 import shutil
+from pathlib import Path
 
 import gsd.hoomd
 import numpy as np
@@ -86,8 +87,8 @@ def assert_same_log(a, b):
         assert fa[key].dtype == fb[key].dtype, key
 
 
-def _write(path, frames, schema=2, **meta):
-    with TrajectoryWriter(path, L, metadata=meta, schema=schema) as w:
+def _write(path, frames, **meta):
+    with TrajectoryWriter(path, L, metadata=meta) as w:
         for fr in frames:
             w.append(fr)
 
@@ -115,32 +116,34 @@ def test_round_trip(tmp_path, rng):
     assert read_metadata(path)["schema_version"] == 2
 
 
+DATA = Path(__file__).parent / "data"  # the schema-1 files and their provenance: README.md
+
+
 @pytest.mark.parametrize(("start", "stop"), [(0, None), (2, 5), (1, 2), (3, None)])
 def test_schema_1_and_2_give_the_same_contact_log(tmp_path, rng, start, stop):
-    """The same frames written in both schemas read back as the same ContactLog, whole or in
-    slices (schema 1 rebuilt through the tracker, primed with the frame before the slice)."""
-    frames = _frames(rng, count=8)
-    _write(tmp_path / "1.gsd", frames, schema=1)
-    _write(tmp_path / "2.gsd", frames, schema=2)
-    one, two = (read_trajectory(tmp_path / f"{v}.gsd", start, stop) for v in (1, 2))
+    """The frames of the schema-1 fixture, written now in schema 2, read back as the same
+    ContactLog, whole or in slices (schema 1 rebuilt through the tracker, primed with the frame
+    before the slice)."""
+    _write(tmp_path / "2.gsd", _frames(rng, count=8))
+    one = read_trajectory(DATA / "schema1_records.gsd", start, stop)
+    two = read_trajectory(tmp_path / "2.gsd", start, stop)
+    assert one.metadata["schema_version"] == 1
     assert_same_log(one.contacts, two.contacts)
     assert one.contacts.first_step == 10 * max(start - 1, 0)
     assert two.contacts.last_step == one.step[-1]
 
 
 def test_contact_statistics_equal_from_either_schema(tmp_path):
-    """The same synthetic frames written in both schemas: every contact statistic of the
-    analysis is the same number."""
+    """The synthetic frames of the schema-1 fixture, written now in schema 2: every contact
+    statistic of the analysis is the same number."""
     from dipsim.analysis.summary import AnalysisParameters, summarize
     from dipsim.analysis.synthetic import ou_frames
 
-    frames = list(ou_frames(40, 400, L, every=5, dt=0.01, contact_rate=3.0, seed=2))
-    for v in (1, 2):
-        with TrajectoryWriter(tmp_path / f"{v}.gsd", L, {"t_discard": 1.0}, schema=v) as w:
-            for fr in frames:
-                w.append(fr)
+    frames = ou_frames(40, 400, L, every=5, dt=0.01, contact_rate=3.0, seed=2)
+    _write(tmp_path / "2.gsd", frames, t_discard=1.0)
     params = AnalysisParameters()
-    one, two = (summarize(read_trajectory(tmp_path / f"{v}.gsd"), params)[0] for v in (1, 2))
+    paths = (DATA / "schema1_synthetic.gsd", tmp_path / "2.gsd")
+    one, two = (summarize(read_trajectory(path), params)[0] for path in paths)
     keys = [k for k in one if "contact" in k or "fraction" in k]
     assert len(keys) >= 7
     for key in keys:
@@ -278,7 +281,7 @@ def test_a_trajectory_of_an_unknown_schema_is_refused(tmp_path, rng):
 
     path = tmp_path / "future.gsd"
     _write(path, _frames(rng, count=2))
-    with TrajectoryWriter(path, L, metadata={}, schema=2) as w:  # rewrite with a future version
+    with TrajectoryWriter(path, L, metadata={}) as w:  # rewrite with a future version
         w._metadata["schema_version"] = 9
         for fr in _frames(rng, count=2):
             w.append(fr)

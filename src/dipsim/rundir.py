@@ -65,6 +65,7 @@ from dipsim.provenance import metadata, version_string
 from dipsim.records import FrameData
 from dipsim.simulation import StepParameters, run_steps
 from dipsim.trajectory import (
+    SCHEMA_VERSION,
     TrajectoryWriter,
     check_trajectory,
     frame_count,
@@ -237,14 +238,28 @@ def inspect(out: Path, config: RunConfig, force: bool) -> str:
     _check_belongs(out, existing, checkpoint)
     state, _, _, stats = checkpoint
     finished = bool(stats["finished"])
+    if finished and not extend:
+        return "finished"
+    _check_writable_schema(out / TRAJECTORY)
     if not extend:
-        return "finished" if finished else "resume"
+        return "resume"
     if finished and state.step % config.output.every:
         raise InputError(
             f"run.t_total: {out} cannot be extended: its last step {state.step} is not a frame "
             f"(output.every = {config.output.every}), so its last contact records were not kept"
         )
     return "extend"
+
+
+def _check_writable_schema(path: Path) -> None:
+    """InputError unless the trajectory is in the schema this dipsim writes: a run goes on only
+    in the schema it began in (schema 1 is read and analysed, no longer written)."""
+    schema = read_metadata(path).get("schema_version")
+    if schema != SCHEMA_VERSION:
+        raise InputError(
+            f"{path}: trajectory schema {schema}, this dipsim writes schema {SCHEMA_VERSION} and "
+            "cannot go on with it; analyse the run as it is, or --force to start it over"
+        )
 
 
 def _nothing_to_lose(out: Path) -> None:
@@ -466,13 +481,7 @@ def _drive(config: RunConfig, out: Path, model, quiet, log, checkpoint, initial)
                 f"(commit {str(started.get('git_commit'))[:12]}); the steps from here on are "
                 "this version's, so the trajectory need not equal an uninterrupted run of either"
             )
-        writer = TrajectoryWriter(
-            out / TRAJECTORY,
-            s.box_length,
-            append=True,
-            token=token,
-            schema=started.get("schema_version", 1),  # a run goes on in the schema it began in
-        )
+        writer = TrajectoryWriter(out / TRAJECTORY, s.box_length, append=True, token=token)
     stats[_CONFIG_KEY] = _config_json(config)
     resumed_step = start.step if checkpoint is not None else -1
     r0 = config.physics.contact_distance + SKIN

@@ -70,8 +70,8 @@ class TrajectoryWriter:
     """Append frames to a GSD trajectory; ``metadata`` (JSON-able) goes into frame 0.
 
     ``append=True`` goes on with a file at its checkpoint; ``token`` is that checkpoint's
-    :meth:`checkpoint_token` (its contact tracker). ``schema=1`` writes the old per-record
-    contacts (kept so that tests can make schema-1 files)."""
+    :meth:`checkpoint_token` (its contact tracker). Writes schema SCHEMA_VERSION only (schema 1
+    is read: tests/data holds files of it)."""
 
     def __init__(
         self,
@@ -80,17 +80,13 @@ class TrajectoryWriter:
         metadata: dict | None = None,
         append=False,
         token: dict | None = None,
-        schema: int = SCHEMA_VERSION,
     ):
-        if schema not in READABLE_SCHEMAS:
-            raise ValueError(f"schema = {schema}: dipsim writes {READABLE_SCHEMAS}")
         self.path = Path(path)
         self.box_length = float(box_length)
-        self.schema = schema
         self._tracker_state = token
         self._tracker = None
         self._file = gsd.hoomd.open(self.path, mode="a" if append else "w")
-        self._metadata = None if append else {"schema_version": schema, **(metadata or {})}
+        self._metadata = None if append else {"schema_version": SCHEMA_VERSION, **(metadata or {})}
 
     def __enter__(self):
         return self
@@ -120,13 +116,9 @@ class TrajectoryWriter:
         log[_LOG + "min_separation"] = np.array([data.min_separation], np.float64)
         log[_LOG + "ev_iterations"] = np.array([data.ev_iterations], np.int32)
         log[_LOG + "steps_covered"] = np.array([data.steps_covered], np.int64)
-        if self.schema == 1:
-            for name, dtype in zip(CONTACT_FIELDS, CONTACT_DTYPES, strict=True):
-                log[_LOG + "contact_" + name] = np.asarray(getattr(data.contacts, name), dtype)
-        else:
-            for name, values in self._compact(data, n).items():
-                log[_LOG + name] = values
-            log[_LOG + "displacement_sq"] = np.asarray(data.displacement_sq, np.float64)
+        for name, values in self._compact(data, n).items():
+            log[_LOG + name] = values
+        log[_LOG + "displacement_sq"] = np.asarray(data.displacement_sq, np.float64)
         if self._metadata is not None:
             blob = json.dumps(self._metadata, sort_keys=True).encode()
             log[_LOG + "metadata_json"] = np.frombuffer(blob, np.uint8)
