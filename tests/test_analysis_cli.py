@@ -226,3 +226,26 @@ def test_pair_extent_is_clipped_to_whole_bins_in_half_box():
     summary, results = summarize(traj, AnalysisParameters(occupancy_max_frames=2))
     assert results["pair_distribution"].r_edges[-1] == pytest.approx(4.9)
     assert summary["contacts_per_particle"]["value"] == 0.0
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [
+        ("--t-discard", "-5"),
+        ("--t-discard", "nan"),
+        ("--slope-tolerance", "nan"),
+        ("--slope-tolerance", "0"),
+        ("--max-lag-fraction", "inf"),
+        ("--max-lag-fraction", "1.5"),
+        ("--window", "-1"),
+    ],
+)
+def test_out_of_range_options_are_one_line_and_keep_results(run_dir, option, value, capsys):
+    before = {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file()}
+    values = [value, "10"] if option == "--window" else [value]
+    with pytest.raises(SystemExit) as exit_:
+        main(["analyze", str(run_dir), option, *values])
+    assert exit_.value.code == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"argument {option}: must be a finite number in" in err
+    assert {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file()} == before

@@ -87,12 +87,16 @@ BAD = [
     ("physics", "near_field_cutoff", 2.0, "physics.near_field_cutoff"),
     ("physics", "near_field_cutoff", -1.0, "physics.near_field_cutoff"),
     ("physics", "tolerance", 0.0, "physics.tolerance"),
+    ("physics", "tolerance", 10.0, "physics.tolerance"),  # was reported as "tol" by the far field
+    ("physics", "tolerance", 1e-30, "physics.tolerance"),  # below what the far field honours
     ("physics", "ev_tolerance", -1e-9, "physics.ev_tolerance"),
     ("physics", "ev_tolerance", 0.01, "physics.ev_tolerance"),
     ("physics", "ev_max_iterations", 0, "physics.ev_max_iterations"),
     ("run", "dt", -0.1, "run.dt"),
     ("run", "dt", 0.0, "run.dt"),
     ("run", "dt", float("nan"), "run.dt"),
+    ("run", "dt", 1e-300, "run.dt"),  # steps no position can resolve
+    ("run", "t_total", 1e300, "run.t_total"),  # a run that never ends
     ("run", "dt", 0.003, "run.t_total"),  # 2.0 / 0.003 is not whole
     ("run", "t_total", None, "run.t_total"),
     ("run", "t_discard", 2.0, "run.t_discard"),
@@ -143,6 +147,15 @@ def test_bad_toml_and_missing_file(tmp_path):
         load_config(tmp_path / "bad.toml")
     with pytest.raises(InputError, match=r"^config: cannot read"):
         load_config(tmp_path / "missing.toml")
+
+
+@pytest.mark.parametrize("label", ["config", "sweep file"])
+def test_a_file_that_is_not_utf8_is_one_line(tmp_path, label):
+    from dipsim.config import read_toml
+
+    (tmp_path / "c.toml").write_bytes(b"[system]\nseed = 1 # caf\xe9\n")  # Latin-1
+    with pytest.raises(InputError, match=rf"^{label}: c.toml is not UTF-8 text \(byte 0xe9"):
+        read_toml(tmp_path / "c.toml", label)
 
 
 def test_shipped_examples_are_valid():

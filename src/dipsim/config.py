@@ -28,6 +28,16 @@ PHI_MAX = 0.64  # random close packing: no disordered state above it
 PHI_RANDOM = (0.005, 0.60)  # range of the Lubachevsky-Stillinger initial states (docs/model.md §1)
 _SPHERE_VOLUME = 4.0 / 3.0 * math.pi  # units a^3
 _CONSISTENT = 1e-12  # relative mismatch allowed between phi and N (4/3) pi / L^3 (round-off)
+# physics.tolerance: far_field.parameters refuses tol > 0.1 (its error models are fitted below);
+# below ~1.6e-11 the mesh window is at its widest (mesh._W_MAX) and the error no longer follows
+# tol, so 1e-10 is the smallest tolerance the far field honours.
+TOLERANCE_RANGE = (1e-10, 0.1)
+# run.dt: a step moves a sphere about dt a (|u| ~ U0); below 1e-6 a the float32 positions of the
+# trajectory (resolution ~1e-7 L) no longer resolve it. The paper uses 0.01.
+DT_MIN = 1e-6
+# run.t_total / run.dt: at most 1e9 steps, ~10 days at the 1000 steps/s of the smallest runs (a
+# paper run is 6e5 steps); beyond that a run never ends in practice.
+MAX_STEPS = 10**9
 
 
 @dataclass(frozen=True)
@@ -231,7 +241,9 @@ def _check_physics(p: PhysicsConfig, L: float) -> None:
             f"system.box_length: must be >= {2 * reach:g} (minimum image within "
             f"near_field_cutoff and contact_distance), got {L:.6g}; use more particles"
         )
-    _positive("physics.tolerance", p.tolerance)
+    low, high = TOLERANCE_RANGE
+    if not low <= p.tolerance <= high:
+        raise InputError(f"physics.tolerance: must lie in [{low:g}, {high:g}], got {p.tolerance:g}")
     _positive("physics.ev_tolerance", p.ev_tolerance)
     if p.ev_tolerance >= p.contact_distance - 2.0 and p.contact_distance > 2.0:
         raise InputError(
@@ -243,8 +255,14 @@ def _check_physics(p: PhysicsConfig, L: float) -> None:
 
 
 def _check_run(r: TimeConfig) -> None:
-    _positive("run.dt", r.dt)
+    if r.dt < DT_MIN:
+        raise InputError(f"run.dt: must be >= {DT_MIN:g} (a/U0), got {r.dt:g}")
     _positive("run.t_total", r.t_total)
+    if r.t_total / r.dt > MAX_STEPS:
+        raise InputError(
+            f"run.t_total: t_total / dt must be at most {MAX_STEPS:.0e} steps, got "
+            f"{r.t_total:g} / {r.dt:g} = {r.t_total / r.dt:.3g}"
+        )
     _positive("run.t_discard", r.t_discard, strict=False)
     if r.t_discard >= r.t_total:
         raise InputError(f"run.t_discard: must be < run.t_total = {r.t_total}, got {r.t_discard}")
@@ -275,9 +293,14 @@ def parse_config(raw: dict, base_dir: Path | None = None) -> RunConfig:
 def read_toml(path: Path, label: str) -> dict:
     """The tables of a TOML file; an unreadable or invalid file is an InputError naming `label`."""
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")  # TOML is UTF-8 whatever the locale
     except OSError as err:
         raise InputError(f"{label}: cannot read {str(path)!r} ({err.strerror})") from None
+    except UnicodeDecodeError as err:
+        raise InputError(
+            f"{label}: {path.name} is not UTF-8 text (byte {err.object[err.start]:#04x} at "
+            f"offset {err.start}); TOML files must be UTF-8"
+        ) from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
