@@ -249,3 +249,12 @@ def test_out_of_range_options_are_one_line_and_keep_results(run_dir, option, val
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"argument {option}: must be a finite number in" in err
     assert {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file()} == before
+
+
+def test_a_config_that_is_not_utf8_is_one_line_and_writes_nothing(run_dir, tmp_path, capsys):
+    (tmp_path / "trajectory.gsd").write_bytes((run_dir / "trajectory.gsd").read_bytes())
+    (tmp_path / "config.toml").write_bytes("# résumé\n".encode("latin-1"))
+    assert main(["analyze", str(tmp_path), "--no-figures"]) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "error: config: config.toml is not UTF-8 text" in err
+    assert not (tmp_path / "analysis").exists()

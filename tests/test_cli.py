@@ -103,3 +103,104 @@ def test_full_disk_and_unwritable_paths_are_one_line_in_every_command(
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith(f"dipsim {command}: error: {tmp_path}/out")
     assert words in err
+
+
+SMALL = (
+    "[system]\nn_particles = 100\nvolume_fraction = 0.1\nseed = 1\n"
+    "[run]\ndt = 0.01\nt_total = 0.2\nt_discard = 0.1\n[output]\nevery = 5\n"
+)
+
+
+def _files(path):
+    return {p: p.read_bytes() for p in Path(path).rglob("*") if p.is_file()}
+
+
+@pytest.mark.parametrize(
+    ("command", "label"), [("run", "config"), ("sweep", "sweep file"), ("report", "sweep file")]
+)
+def test_a_file_that_is_not_utf8_is_one_line_in_every_command(command, label, tmp_path, capsys):
+    latin1 = SMALL.replace("[run]", "# résumé\n[run]").encode("latin-1")
+    if command == "sweep":
+        latin1 += b"[sweep]\nseed = [1, 2]\n"
+    (tmp_path / "c.toml").write_bytes(latin1)
+    if command == "report":
+        (tmp_path / "sweep.toml").write_bytes(latin1)
+    argv = [str(tmp_path / "c.toml"), "--out", str(tmp_path / "out")]
+    before = _files(tmp_path)
+    assert main([command, *(argv if command != "report" else [str(tmp_path)])]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"error: {label}: " in err and "is not UTF-8 text" in err
+    assert _files(tmp_path) == before and not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    ("out", "words"),
+    [
+        (lambda tmp: tmp / "afile" / "sub", "Not a directory; a part of the path is a file"),
+        (lambda tmp: tmp / ("x" * 300), "File name too long; a name in the path is too long"),
+        (lambda tmp: Path("/proc/dipsim-out"), "No such file or directory; a directory on the"),
+    ],
+)
+def test_an_out_that_cannot_be_made_is_one_line(out, words, tmp_path, capsys):
+    (tmp_path / "c.toml").write_text(SMALL)
+    (tmp_path / "afile").write_text("kept")
+    before = _files(tmp_path)
+    assert main(["run", str(tmp_path / "c.toml"), "--out", str(out(tmp_path)), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("dipsim run: error: ") and words in err, err
+    assert "(--out)" in err
+    assert _files(tmp_path) == before
+
+
+def test_unwritable_analysis_advises_no_option_analyze_lacks(monkeypatch, capsys):
+    import dipsim.commands.analyze as analyze
+
+    def fails(args):
+        raise PermissionError(13, "Permission denied", "RUN/analysis")
+
+    monkeypatch.setattr(analyze, "run", fails)
+    assert main(["analyze", "RUN"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not writable: make it writable" in err
+    assert "--out" not in err  # analyze has none
+
+
+def test_the_file_size_limit_is_one_line(tmp_path):
+    """ulimit -f: a write past the limit fails with EFBIG (Python ignores SIGXFSZ)."""
+    import resource
+
+    (tmp_path / "c.toml").write_text(SMALL.replace("t_total = 0.2", "t_total = 2.0"))
+
+    def limit():  # 40 kB: config, log and the first checkpoint fit, the trajectory grows past
+        resource.setrlimit(resource.RLIMIT_FSIZE, (40_000, 40_000))
+
+    out = subprocess.run(
+        [sys.executable, "-m", "dipsim.cli", "run", str(tmp_path / "c.toml"), "--quiet"]
+        + ["--out", str(tmp_path / "r")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        preexec_fn=limit,
+    )
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.count("\n") == 1 and "File too large; the file size limit (ulimit -f)" in (
+        out.stderr
+    )
+
+
+@pytest.mark.parametrize("where", ["start-up", "sweep"])
+def test_ctrl_c_is_one_line_exit_130(where, monkeypatch, capsys):
+    import dipsim.cli
+    import dipsim.commands.sweep as sweep
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    if where == "start-up":  # while the commands (and numba) are imported
+        monkeypatch.setattr(dipsim.cli, "_command_modules", interrupted)
+    else:
+        monkeypatch.setattr(sweep, "run_sweep", interrupted)
+    assert main(["sweep", "s.toml"]) == 130
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "interrupted" in err
+    assert where == "start-up" or "the same command resumes the sweep" in err

@@ -64,3 +64,16 @@ def test_frame_state_rejects_overlaps_and_mismatches(tmp_path):
     (tmp_path / "junk.gsd").write_bytes(b"not a gsd file")
     with pytest.raises(InputError, match=r"^system.initial: cannot read"):
         frame_state(tmp_path / "junk.gsd", 3, L, DC, 1e-6, 1000)
+
+
+@pytest.mark.parametrize(
+    ("row", "value", "words"),
+    [(1, np.nan, "sphere 1 .* non-finite position"), (2, np.inf, "sphere 2 .* non-finite")],
+)
+def test_frame_state_names_system_initial_for_non_finite_positions(tmp_path, row, value, words):
+    L = 12.0
+    x = np.array([[1.0, 1.0, 1.0], [4.5, 1.0, 1.0], [6.0, 6.0, 6.0]])
+    x[row, 1] = value
+    write_frame(tmp_path / "f.gsd", x, L)
+    with pytest.raises(InputError, match=rf"^system.initial: {words}"):
+        frame_state(tmp_path / "f.gsd", 3, L, DC, 1e-6, 1000)

@@ -131,3 +131,31 @@ def test_out_may_be_a_directory(run_dir, tmp_path):
     assert main(["render", str(run_dir), "--movie", "--stride", "50", "--out", str(two)]) == 0
     names = sorted(p.name for p in two.iterdir())
     assert names == [f"frame_{frame_count(run_dir) - 1}.png", "movie_height.mp4"]
+
+
+def _truncated(run_dir, tmp_path):
+    """A copy of the run whose trajectory.gsd was cut short (a full disk, a killed copy)."""
+    cut = tmp_path / "cut"
+    cut.mkdir()
+    data = (run_dir / TRAJECTORY).read_bytes()
+    (cut / TRAJECTORY).write_bytes(data[: len(data) // 3])
+    return cut
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (lambda run, cut, tmp: [str(cut)], "trajectory.gsd: cannot be read"),
+        (lambda run, cut, tmp: [str(cut), "--movie"], "trajectory.gsd: cannot be read"),
+        (lambda run, cut, tmp: [str(run), "--out", str(tmp / "x.txt")], "--out: "),
+        (lambda run, cut, tmp: [str(run), "--out", str(tmp / "m.png"), "--movie"], "--out: "),
+    ],
+)
+def test_damaged_trajectory_and_wrong_suffix_are_one_line(run_dir, tmp_path, capsys, argv, words):
+    cut = _truncated(run_dir, tmp_path)
+    (tmp_path / "x.txt").write_text("kept")
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    assert main(["render", *argv(run_dir, cut, tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and words in err, err
+    assert {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()} == before

@@ -13,7 +13,7 @@ import pkgutil
 import sys
 
 import dipsim.commands
-from dipsim.errors import EXIT_USAGE, InputError
+from dipsim.errors import EXIT_INTERRUPTED, EXIT_USAGE, InputError
 from dipsim.provenance import version_string
 
 
@@ -45,13 +45,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        parser = build_parser()  # imports every command (numba): seconds in a fresh checkout
+        args = parser.parse_args(argv)
+    except KeyboardInterrupt:
+        print("dipsim: interrupted while starting; nothing was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
     if args.command is None:
         parser.print_help()
         return EXIT_USAGE
     try:
         return int(args.handler(args) or 0)
+    except KeyboardInterrupt:  # commands that can resume say how themselves
+        print(f"dipsim {args.command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except BrokenPipeError:  # the reader went away (dipsim info | head): not an error
         try:  # and no second BrokenPipeError when Python flushes stdout at exit
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
@@ -65,22 +72,28 @@ def main(argv: list[str] | None = None) -> int:
         advice = _ADVICE.get(err.errno)
         if advice is None:
             raise
+        if hasattr(args, "out"):  # the commands that can write elsewhere
+            advice = advice.replace(_ELSEWHERE, f"{_ELSEWHERE} (--out)")
         where = f"{err.filename}: " if err.filename else ""
         print(f"dipsim {args.command}: error: {where}{err.strerror}; {advice}", file=sys.stderr)
         return EXIT_USAGE
 
 
-_FULL = (
-    "free some space and run the same command again (what was written is kept; "
-    "a run resumes from its last checkpoint)"
+_AGAIN = (
+    "run the same command again (what was written is kept; a run resumes from its last checkpoint)"
 )
-_READ_ONLY = "the file or directory is not writable: make it writable or write elsewhere (--out)"
+_ELSEWHERE = "write elsewhere"
+_READ_ONLY = f"the file or directory is not writable: make it writable or {_ELSEWHERE}"
 _ADVICE = {
-    errno.ENOSPC: _FULL,
-    errno.EDQUOT: _FULL,
+    errno.ENOSPC: f"free some space and {_AGAIN}",
+    errno.EDQUOT: f"free some space and {_AGAIN}",
+    errno.EFBIG: f"the file size limit (ulimit -f) was reached: raise it and {_AGAIN}",
     errno.EACCES: _READ_ONLY,
     errno.EPERM: _READ_ONLY,
     errno.EROFS: _READ_ONLY,
+    errno.ENOTDIR: f"a part of the path is a file, not a directory: {_ELSEWHERE}",
+    errno.ENAMETOOLONG: f"a name in the path is too long (at most 255 bytes): {_ELSEWHERE}",
+    errno.ENOENT: f"a directory on the path does not exist or cannot be made there: {_ELSEWHERE}",
 }
 
 

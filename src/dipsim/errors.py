@@ -15,3 +15,4 @@ class DamagedRunError(InputError):
 
 
 EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130  # Ctrl-C: 128 + SIGINT, the shell convention

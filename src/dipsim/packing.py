@@ -97,7 +97,10 @@ def frame_state(
     L = float(box_length)
     if len(x) != n_particles:
         raise InputError(f"system.initial: {path!r} holds {len(x)} particles, config {n_particles}")
-    if abs(L_file - L) > _L_MATCH * L:
+    if not np.isfinite(x).all():
+        bad = int(np.flatnonzero(~np.isfinite(x).all(axis=1))[0])
+        raise InputError(f"system.initial: sphere {bad} of {path!r} has a non-finite position")
+    if not abs(L_file - L) <= _L_MATCH * L:  # not <=: a NaN box side is a mismatch too
         raise InputError(f"system.initial: {path!r} has box side {L_file}, config {L}")
     x = wrap(x, L)
     i, j, dx = neighbor_pairs(x, L, 2.0)

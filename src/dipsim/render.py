@@ -47,10 +47,25 @@ def _trajectory(run_dir) -> Path:
     return path
 
 
+def _readable(path: Path, read):
+    """read(path); a damaged or truncated file (gsd's RuntimeError, a short read) is one line.
+    An unreadable file (permissions) stays an OSError, which the CLI explains."""
+    try:
+        return read(path)
+    except PermissionError:
+        raise
+    except (OSError, RuntimeError, KeyError, ValueError) as err:
+        raise InputError(f"{path}: cannot be read ({err})") from None
+
+
 def frame_count(run_dir) -> int:
     """Number of frames in RUN_DIR/trajectory.gsd."""
-    with gsd.hoomd.open(_trajectory(run_dir), mode="r") as f:
-        return len(f)
+
+    def count(path):
+        with gsd.hoomd.open(path, mode="r") as f:
+            return len(f)
+
+    return _readable(_trajectory(run_dir), count)
 
 
 def load_snapshot(run_dir, frame: int = -1) -> Snapshot:
@@ -59,7 +74,7 @@ def load_snapshot(run_dir, frame: int = -1) -> Snapshot:
     if not -n <= frame < n:
         raise InputError(f"--frame: {frame} is out of range; the run has {n} frames")
     k = frame % n
-    traj = read_trajectory(_trajectory(run_dir), k, k + 1)
+    traj = _readable(_trajectory(run_dir), lambda path: read_trajectory(path, k, k + 1))
     L = traj.box_length
     x = wrap(traj.positions[0], L)
     speed = np.linalg.norm(traj.velocities[0], axis=1)
@@ -85,13 +100,18 @@ def draw_snapshot(ax, snap: Snapshot, color: str = "height", vmax=None):
 
 
 def _output(run_dir, out, name: str) -> Path:
-    """Where to write ``name``: ``out`` if it is a file name, out/name if it is a directory,
-    RUN_DIR/render/name by default; its folder is made."""
+    """Where to write ``name``: ``out`` if it is a file name with name's suffix, out/name if it
+    is a directory, RUN_DIR/render/name by default; its folder is made."""
     if out is None:
         out = Path(run_dir) / RENDER_DIR / name
     elif Path(out).is_dir():
         out = Path(out) / name
     out = Path(out)
+    suffix = Path(name).suffix
+    if out.suffix.lower() != suffix:
+        raise InputError(
+            f"--out: {out}: this is written as {suffix}; name a {suffix} file or a directory"
+        )
     out.parent.mkdir(parents=True, exist_ok=True)
     return out
 

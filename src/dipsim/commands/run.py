@@ -5,7 +5,7 @@ from __future__ import annotations
 import functools
 import sys
 
-from dipsim.errors import InputError
+from dipsim.errors import EXIT_INTERRUPTED, InputError
 from dipsim.rundir import default_model, execute
 
 NAME = "run"
@@ -38,4 +38,4 @@ def run(args) -> int:
         )
     except KeyboardInterrupt:
         print("dipsim run: interrupted; the same command resumes the run", file=sys.stderr)
-        return 130  # 128 + SIGINT, the shell convention
+        return EXIT_INTERRUPTED

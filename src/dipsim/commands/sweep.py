@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 
+from dipsim.errors import EXIT_INTERRUPTED
 from dipsim.sweep import run_sweep
 
 NAME = "sweep"
@@ -44,15 +45,23 @@ def configure(parser):
 
 def run(args) -> int:
     """Exit status 0 when every point is done, 1 when any failed (each failure listed)."""
-    result = run_sweep(
-        args.sweep,
-        args.out,
-        scheduler=args.scheduler,
-        workers=args.workers,
-        quiet=args.quiet,
-        analyze_only=args.analyze_only,
-        threads=args.threads,
-    )
+    try:
+        result = run_sweep(
+            args.sweep,
+            args.out,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            quiet=args.quiet,
+            analyze_only=args.analyze_only,
+            threads=args.threads,
+        )
+    except KeyboardInterrupt:
+        print(
+            "dipsim sweep: interrupted; the same command resumes the sweep (finished points are "
+            "kept, interrupted ones resume from their checkpoints)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
     done, skipped = ("analysed", "not finished") if args.analyze_only else ("run", "already done")
     print(
         f"sweep {result.directory}: {len(result.outcomes)} points: {result.count('done')} {done}, "
