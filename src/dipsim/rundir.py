@@ -43,6 +43,7 @@ from dipsim.excluded_volume import SKIN, min_separation
 from dipsim.far_field.parameters import far_field_parameters
 from dipsim.integrators import SimulationState
 from dipsim.layout import CHECKPOINT, CONFIG, LOG, TRAJECTORY, atomic_write
+from dipsim.memory import check_memory
 from dipsim.packing import frame_state, random_packing
 from dipsim.provenance import metadata, version_string
 from dipsim.records import FrameData
@@ -250,6 +251,7 @@ def execute_config(
     if action == "finished":
         print(f"dipsim run: {out} is finished; --force runs it again", file=sys.stderr)
         return 0
+    check_memory(config)  # a run that cannot fit is refused, not killed by the kernel later
     model = model_factory(config)  # may reject the configuration: before anything is written
     initial = _initial_state(config) if action == "fresh" else None  # may reject system.initial
     out.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,90 @@
+"""Memory a run and its analysis need, estimated before anything starts (docs/model.md §8).
+
+A run that cannot fit is refused with one line instead of being killed by the kernel hours in.
+The estimate adds up the arrays the run allocates (the far-field mesh of
+`far_field.parameters`, per-particle arrays, the Verlet lists' pairs, the initial packing) and
+those its analysis holds (`analysis_bytes`); `check_memory` alone decides. The constants are
+measured peak resident sizes (tests/test_memory.py holds the estimate of a real run to them).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from dipsim.config import RunConfig
+from dipsim.errors import InputError
+from dipsim.far_field.mesh import SPREAD_CHUNKS
+from dipsim.far_field.parameters import far_field_parameters
+from dipsim.velocities import NEAR_FIELD_SKIN
+
+# Interpreter, numpy, numba and the compiled kernels: peak RSS of a 100-sphere run, 0.31 GB.
+PROCESS_BYTES = 320e6
+# Per sphere: state, velocities, checkpoint copies, the real-space sum's 16 block rows (3 x 8 B
+# each) and the mesh's window weights (~2 kB).
+PARTICLE_BYTES = 2000
+# Per Verlet-list pair (near field, r_nf + NEAR_FIELD_SKIN): the search buffers, the sorted
+# list, the pairs closer than r_nf with their separations and pair functions.
+PAIR_BYTES = 250
+# spheropack's Lubachevsky-Stillinger packing: ~210 B per a^3 of box (measured: 0.18 GB for
+# 20000 spheres at phi = 0.1, 0.057 GB at phi = 0.3, the same per box volume).
+PACKING_BYTES_PER_VOLUME = 210
+# Analysis: read_trajectory holds positions and velocities of every frame in float64 (48 B per
+# sphere and frame), the analyses their working copies on top: 100 B measured in all (0.20 GB
+# for 2000 spheres x 1000 frames), 20 % added.
+ANALYSIS_BYTES_PER_SPHERE_FRAME = 120
+
+
+def mesh_bytes(grid: int, window_width: int) -> int:
+    """The far-field mesh (`far_field.mesh.FourierMesh`): spreading grids and padded fields
+    (axis 2 padded by w + 2 (w // 2 + 1)), the folded grid, three multipliers of the r2c
+    half-spectrum, and one evaluation's spectrum, its product and three real fields."""
+    p, w = grid, window_width
+    padded = p + 2 * (w // 2 + 1) + w
+    half = p * p * (p // 2 + 1)
+    steady = 8 * p * p * padded * (SPREAD_CHUNKS + 3) + 8 * p**3 + 3 * 16 * half
+    return steady + 2 * 16 * half + 3 * 8 * p**3
+
+
+def run_bytes(config: RunConfig) -> int:
+    """Arrays of a run (beyond `PROCESS_BYTES`)."""
+    s, p = config.system, config.physics
+    far = far_field_parameters(s.n_particles, s.box_length, p.mechanism, p.tolerance)
+    reach = p.near_field_cutoff + NEAR_FIELD_SKIN if p.near_field_cutoff else 0.0
+    pairs_per_sphere = 0.5 * s.volume_fraction * reach**3  # (4/3 pi r^3) n / 2, n = phi / (4/3 pi)
+    packing = PACKING_BYTES_PER_VOLUME * s.box_length**3 if s.initial == "random" else 0
+    particles = s.n_particles * (PARTICLE_BYTES + PAIR_BYTES * pairs_per_sphere)
+    return int(mesh_bytes(far.grid, far.window_width) + particles + packing)
+
+
+def analysis_bytes(config: RunConfig) -> int:
+    """Arrays of the run's analysis (`dipsim analyze`: every frame in memory). The one place
+    to change when the analyses stream their frames."""
+    frames = config.run.n_steps // config.output.every + 1
+    return ANALYSIS_BYTES_PER_SPHERE_FRAME * config.system.n_particles * frames
+
+
+def available_bytes() -> int:
+    """Memory the machine can give now: MemAvailable of /proc/meminfo, else free pages."""
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
+def check_memory(config: RunConfig) -> None:
+    """InputError (one line) when the run or its analysis cannot fit in the available memory."""
+    run, analysis = run_bytes(config), analysis_bytes(config)
+    need = PROCESS_BYTES + max(run, analysis)
+    available = available_bytes()
+    if need > available:
+        frames = config.run.n_steps // config.output.every + 1
+        raise InputError(
+            f"system.n_particles = {config.system.n_particles}: needs about {need / 1e9:.3g} GB "
+            f"(run {run / 1e9:.3g} GB, analysis of {frames} frames {analysis / 1e9:.3g} GB) but "
+            f"{available / 1e9:.3g} GB are available; use fewer particles or fewer frames "
+            "(a larger output.every or a shorter run.t_total)"
+        )
