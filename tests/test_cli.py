@@ -200,7 +200,11 @@ def test_ctrl_c_is_one_line_exit_130(where, monkeypatch, capsys):
         monkeypatch.setattr(dipsim.cli, "_command_modules", interrupted)
     else:
         monkeypatch.setattr(sweep, "run_sweep", interrupted)
-    assert main(["sweep", "s.toml"]) == 130
+    try:
+        status = main(["sweep", "s.toml"])
+    except KeyboardInterrupt:
+        pytest.fail("Ctrl-C escaped main() as a traceback")
+    assert status == 130
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "interrupted" in err
     assert where == "start-up" or "the same command resumes the sweep" in err

@@ -9,6 +9,8 @@ from dipsim.errors import InputError
 
 def steady_state_start(time, t_discard: float, min_frames: int = 2) -> int:
     """Index of the first frame with time >= t_discard; InputError if < min_frames remain."""
+    if not t_discard >= 0:  # a negative (or NaN) t_discard would silently mean "keep every frame"
+        raise InputError(f"t_discard = {t_discard:g}: must be >= 0 (a/U0)")
     time = np.asarray(time, dtype=np.float64)
     # frame times are multiples of dt: allow for their rounding
     start = int(np.searchsorted(time, t_discard - 1e-9 * max(1.0, abs(t_discard))))

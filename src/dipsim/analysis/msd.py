@@ -35,6 +35,7 @@ long; keep ``max_lag_fraction`` small.
 from __future__ import annotations
 
 import copy
+import math
 
 import numpy as np
 import scipy.fft
@@ -123,8 +124,8 @@ class MeanSquaredDisplacement:
             raise InputError(f"window = {window}: need (t_start, t_end) with 0 < t_start < t_end")
         if not 0 < max_lag_fraction <= 0.5:
             raise InputError(f"max_lag_fraction = {max_lag_fraction}: must lie in (0, 0.5]")
-        if slope_tolerance <= 0:
-            raise InputError(f"slope_tolerance = {slope_tolerance}: must be positive")
+        if not 0 < slope_tolerance < math.inf:  # NaN would find no window and say nothing
+            raise InputError(f"slope_tolerance = {slope_tolerance}: must be positive and finite")
         self.window_requested = None if window is None else tuple(float(w) for w in window)
         self.slope_tolerance = float(slope_tolerance)
         self.max_lag_fraction = float(max_lag_fraction)

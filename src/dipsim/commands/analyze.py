@@ -4,8 +4,6 @@ figures. A thin front end over :func:`dipsim.analysis.run_analysis` (which docum
 
 from __future__ import annotations
 
-import argparse
-import math
 from pathlib import Path
 
 from dipsim.analysis.run import run_analysis
@@ -16,28 +14,12 @@ NAME = "analyze"
 HELP = "analyse a run directory: diffusivities, velocities, p(r, z), occupancy, contacts"
 
 
-def _number(low: float, high: float = math.inf, *, open_low: bool = False):
-    """An argparse type: a finite float in [low, high] (or (low, high]), else one line."""
-    bounds = f"{'(' if open_low else '['}{low:g}, {high:g}]"
-
-    def number(text: str) -> float:
-        value = float(text)  # a ValueError is argparse's own "invalid value" line
-        if not (low < value if open_low else low <= value) or not value <= high:
-            raise argparse.ArgumentTypeError(f"must be a finite number in {bounds}, got {text}")
-        return value
-
-    number.__name__ = "number"
-    return number
-
-
 def configure(parser):
     parser.add_argument("run_dir", metavar="RUN_DIR", help="run directory with trajectory.gsd")
-    parser.add_argument(
-        "--t-discard", type=_number(0.0), default=None, help="override t_discard (a/U0)"
-    )
+    parser.add_argument("--t-discard", type=float, default=None, help="override t_discard (a/U0)")
     parser.add_argument(
         "--window",
-        type=_number(0.0),
+        type=float,
         nargs=2,
         metavar=("T_START", "T_END"),
         default=None,
@@ -45,13 +27,13 @@ def configure(parser):
     )
     parser.add_argument(
         "--max-lag-fraction",
-        type=_number(0.0, 1.0, open_low=True),
+        type=float,
         default=AnalysisParameters.msd_max_lag_fraction,
         help="longest MSD lag used, as a fraction of the steady state (default %(default)s)",
     )
     parser.add_argument(
         "--slope-tolerance",
-        type=_number(0.0, open_low=True),
+        type=float,
         default=AnalysisParameters.msd_slope_tolerance,
         help="diffusive window: largest |d ln MSD / d ln t - 1| (default %(default)s)",
     )
