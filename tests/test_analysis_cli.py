@@ -287,3 +287,28 @@ def test_pair_extent_is_clipped_to_whole_bins_in_half_box():
     summary, results = summarize(traj, AnalysisParameters(occupancy_max_frames=2))
     assert results["pair_distribution"].r_edges[-1] == pytest.approx(4.9)
     assert summary["contacts_per_particle"]["value"] == 0.0
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "words"),
+    [
+        ("--t-discard", "-5", "t_discard = -5: must be >= 0"),
+        ("--slope-tolerance", "nan", "slope_tolerance = nan: must be positive and finite"),
+        ("--slope-tolerance", "inf", "slope_tolerance = inf: must be positive and finite"),
+    ],
+)
+def test_out_of_range_options_are_one_line_and_keep_results(run_dir, option, value, words, capsys):
+    before = {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file()}
+    assert main(["analyze", str(run_dir), option, value, "--no-figures"]) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"dipsim analyze: error: {words}" in err, err
+    assert {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file()} == before
+
+
+def test_a_config_that_is_not_utf8_is_one_line_and_writes_nothing(run_dir, tmp_path, capsys):
+    (tmp_path / "trajectory.gsd").write_bytes((run_dir / "trajectory.gsd").read_bytes())
+    (tmp_path / "config.toml").write_bytes("# résumé\n".encode("latin-1"))
+    assert main(["analyze", str(tmp_path), "--no-figures"]) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "error: config: config.toml is not UTF-8 text" in err
+    assert not (tmp_path / "analysis").exists()
