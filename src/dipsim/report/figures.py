@@ -5,8 +5,10 @@ fig1 snapshots at the phi closest to 0.10, 0.25, 0.59 (last frame, coloured by h
 fig2a D_xx (x, y averaged) and D_zz vs phi, inset MSD at the phi closest to 0.5; fig2b velocity
 standard deviations vs phi; fig5 p(r, z) at up to six phi (closest to 0.1 ... 0.59); fig6a P(N)
 for <N> = 15 at up to six phi with Poisson; fig6b sigma_N / max over phi for <N> = 5, 10, 20;
-fig9a contacts per particle (total, attractive, repulsive) vs phi; fig9b repulsive fraction f;
-fig9c P(Theta) of contacts (time-weighted and at onset), f of each contact definition;
+fig9a contacts per particle (total, attractive, repulsive) vs phi, present (per_step, shell)
+and events (onset, approach); fig9b repulsive fraction f under every definition, by Theta_c and
+by the pair's sign; fig9c P(Theta) of contacts (time-weighted, at onset, by approach), f per step
+at other Theta_c;
 fig10a U_r(Theta) for R/a in {2.01, 2.05, 2.1, 2.2, 2.5, 3}, inset U_r(pi/2) / |U_r(0)| vs R
 (from the exact pair functions); fig10b the time-averaged minimum separation vs phi with the
 changeover distance (ratio = 1) dashed.
