@@ -49,10 +49,13 @@ def test_the_analysis_estimate_is_the_one_that_can_decide(monkeypatch):
     check_memory(c)  # fits: no error
 
 
-# Measured peak RSS growth over a warmed-up process (the same kernels already compiled and
-# loaded: a run of a quarter of the spheres, a tiny analysis) against the estimate's growth:
+# Peak RSS of a process that ran the configuration, minus that of a process that ran its
+# baseline (a quarter of the spheres at the same density for the run, so the same kernels; a
+# tiny analysis), each in a fresh interpreter: whatever numba compiles or loads costs both the
+# same, so the difference is the arrays (a high-water mark inside one process would hide a
+# smaller second run behind the first's compilation). Held against the estimate's difference:
 # within [0.8, 2] times what was used (the estimate adds phases that peak one after another:
-# 1.1x here, 1.3-1.6x over a 100-sphere warm-up at N = 4000..30000, phi 0.1..0.45; 0.8 leaves
+# 1.1x here, 1.3-1.6x over a 100-sphere baseline at N = 4000..30000, phi 0.1..0.45; 0.8 leaves
 # room for the allocator's spread between runs).
 LOW, HIGH = 0.8, 2.0
 MEASURE = """
@@ -65,17 +68,16 @@ from dipsim.rundir import execute_config
 def peak():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
-tmp, raw = Path(sys.argv[1]), json.loads(sys.argv[2])
+tmp, raw, which = Path(sys.argv[1]), json.loads(sys.argv[2]), sys.argv[3]
 small = {**raw, "system": {**raw["system"], "n_particles": 100}}
-# the run's warm-up: a quarter of its spheres, the same density, so the same kernels (cell lists)
+# the run's baseline: a quarter of its spheres, the same density, so the same kernels
 warm = {**raw, "system": {**raw["system"], "n_particles": raw["system"]["n_particles"] // 4}}
 {body}
 """
 RUN = """
-execute_config(parse_config(warm), tmp / "warm", quiet=True)
-base = peak()
-execute_config(parse_config(raw), tmp / "run", quiet=True)
-print(peak() - base, run_bytes(parse_config(raw)) - run_bytes(parse_config(warm)))
+c = parse_config(warm if which == "baseline" else raw)
+execute_config(c, tmp / which, quiet=True)
+print(peak(), run_bytes(c))
 """
 ANALYSIS = """
 from dipsim.analysis.run import run_analysis
@@ -91,12 +93,10 @@ def write(path, c):
                            sigma=(1.0, 1.0, 0.5), tau=0.2, contact_rate=2.0, seed=2):
             w.append(f)
 
-write(tmp / "warm", parse_config(small))
-run_analysis(tmp / "warm", figures=False)
-write(tmp / "big", parse_config(raw))
-base = peak()
-run_analysis(tmp / "big", figures=False)
-print(peak() - base, analysis_bytes(parse_config(raw)))
+c = parse_config(small if which == "baseline" else raw)
+write(tmp / which, c)
+run_analysis(tmp / which, figures=False)
+print(peak(), analysis_bytes(c))
 """
 
 
@@ -118,12 +118,19 @@ def test_the_estimate_bounds_the_measured_peak_within_a_factor(body, raw, tmp_pa
     import json
 
     script = textwrap.dedent(MEASURE).replace("{body}", textwrap.dedent(body))
-    out = subprocess.run(
-        [sys.executable, "-c", script, str(tmp_path), json.dumps(raw)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=True,
-    )
-    used, estimate = map(float, out.stdout.split()[-2:])
-    assert LOW * used <= estimate <= HIGH * used, (used, estimate)
+
+    def measure(which):
+        (where := tmp_path / f"{which}{len(list(tmp_path.iterdir()))}").mkdir()
+        out = subprocess.run(
+            [sys.executable, "-c", script, str(where), json.dumps(raw), which],
+            capture_output=True,
+            text=True,
+            timeout=600,
+            check=True,
+        )
+        return map(float, out.stdout.split()[-2:])
+
+    measure("baseline")  # fills numba's cache, if it is cold, so that both read it
+    (base, base_estimate), (peak, estimate) = measure("baseline"), measure("run")
+    used, estimated = peak - base, estimate - base_estimate
+    assert LOW * used <= estimated <= HIGH * used, (used, estimated)

@@ -30,9 +30,10 @@ PAIR_BYTES = 250
 # 20000 spheres at phi = 0.1, 0.057 GB at phi = 0.3, the same per box volume).
 PACKING_BYTES_PER_VOLUME = 210
 # Analysis: read_trajectory holds positions and velocities of every frame in float64 (48 B per
-# sphere and frame), the analyses their working copies on top: 100 B measured in all (0.20 GB
-# for 2000 spheres x 1000 frames), 20 % added.
-ANALYSIS_BYTES_PER_SPHERE_FRAME = 120
+# sphere and frame), the analyses their working copies on top: 141 B measured in all (peak RSS
+# of a fresh process analysing 1000 spheres x 1001 frames, less one analysing 100 x 1001),
+# 15 % added.
+ANALYSIS_BYTES_PER_SPHERE_FRAME = 160
 
 
 def mesh_bytes(grid: int, window_width: int) -> int:
