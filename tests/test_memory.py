@@ -59,14 +59,16 @@ def test_the_analysis_estimate_is_the_one_that_can_decide(monkeypatch):
 # room for the allocator's spread between runs).
 LOW, HIGH = 0.8, 2.0
 MEASURE = """
-import json, resource, sys
+import json, sys
 from pathlib import Path
 from dipsim.config import parse_config
 from dipsim.memory import analysis_bytes, run_bytes
 from dipsim.rundir import execute_config
 
-def peak():
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+def peak():  # VmHWM: this image's own high-water mark (ru_maxrss keeps the forking pytest's)
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) * 1024
 
 tmp, raw, which = Path(sys.argv[1]), json.loads(sys.argv[2]), sys.argv[3]
 small = {**raw, "system": {**raw["system"], "n_particles": 100}}
