@@ -252,10 +252,17 @@ def inspect(out: Path, config: RunConfig, force: bool) -> str:
     return "extend"
 
 
-def _check_writable_schema(path: Path) -> None:
+def _check_writable_schema(path: Path, metadata: dict | None = None) -> None:
     """InputError unless the trajectory is in the schema this dipsim writes: a run goes on only
-    in the schema it began in (schema 1 is read and analysed, no longer written)."""
-    schema = read_metadata(path).get("schema_version")
+    in the schema it began in (schema 1 is read and analysed, no longer written). ``metadata``:
+    the trajectory's, else read from it; a file that gsd cannot open yet (a damaged tail, which
+    resuming cuts off) is checked again once restored, by :func:`_drive`."""
+    if metadata is None:
+        try:
+            metadata = read_metadata(path)
+        except (OSError, RuntimeError):
+            return
+    schema = metadata.get("schema_version")
     if schema != SCHEMA_VERSION:
         raise InputError(
             f"{path}: trajectory schema {schema}, this dipsim writes schema {SCHEMA_VERSION} and "
@@ -473,6 +480,7 @@ def _drive(config: RunConfig, out: Path, model, quiet, log, checkpoint, initial)
         stats.pop("finished", None)
         log(f"resumed at step {start.step} of {n_steps} by {version_string()}")
         started = read_metadata(out / TRAJECTORY)
+        _check_writable_schema(out / TRAJECTORY, started)
         now = metadata()
         if (started.get("dipsim_version"), started.get("git_commit")) != (
             now["dipsim_version"],
