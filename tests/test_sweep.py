@@ -1,5 +1,5 @@
-"""`dipsim sweep`: strict sweep files, runs on real dask LocalClusters, resume after a killed
-worker, no work on a rerun, failures reported.
+"""`dipsim sweep` (the driver, dipsim.sweep): runs on real dask LocalClusters, resume after a
+killed worker, no work on a rerun, extensions, bad files and options refused, failures reported.
 
 The runs use a stand-in velocity model (the free-space far-field pair sum of tests/standins.py):
 scheduling, resuming and reporting do not depend on the physics. Worker processes import the
@@ -11,8 +11,6 @@ import functools
 import json
 import os
 import signal
-import subprocess
-import sys
 import threading
 import time
 import tomllib
@@ -26,11 +24,10 @@ import dipsim
 import dipsim.commands.sweep
 import dipsim.sweep
 from dipsim.cli import main
-from dipsim.config import parse_config
 from dipsim.errors import InputError
 from dipsim.layout import CHECKPOINT, LOG, REPORT_FILE, STATUS_FILE, SWEEP_FILE, TRAJECTORY
 from dipsim.report import build_report
-from dipsim.sweep import CURVES, load_sweep, parse_sweep, run_sweep
+from dipsim.sweep import CURVES, load_sweep, run_sweep
 from dipsim.trajectory import read_trajectory
 from standins import FarFieldPairModel
 
@@ -223,7 +220,7 @@ def test_rerun_of_a_finished_sweep_does_no_work(reference, monkeypatch):
     def no_cluster(*args):
         raise AssertionError("a finished sweep started a cluster")
 
-    monkeypatch.setattr(dipsim.sweep, "_client", no_cluster)
+    monkeypatch.setattr(dipsim.sweep, "_client", no_cluster)  # the driver's name for it
     result = run_sweep(sweep_dir.parent / "tiny.toml", sweep_dir, model_factory=far_field_model)
     assert [o.status for o in result.outcomes] == ["skipped"] * 3
     assert point_files(sweep_dir) == before
@@ -413,38 +410,6 @@ def test_extend_runs_points_without_a_diffusive_window_on_and_a_rerun_does_nothi
     assert run_sweep(path, sweep_dir, quiet=True, analyze_only=True).count("done") == 3
 
 
-def test_doubled_run_doubles_the_steady_state_ends_on_a_frame_and_stops_at_the_cap():
-    from dipsim.sweep import doubled_run
-
-    config = parse_config(
-        {
-            **{k: TINY[k] for k in ("system", "run", "output")},
-            "system": {**TINY["system"], "volume_fraction": 0.1},
-        }
-    )
-    assert doubled_run(config, 100.0).run.t_total == pytest.approx(7.0)  # 1 + 2 x 3
-    assert doubled_run(config, 5.97).run.t_total == pytest.approx(5.9)  # 295 steps, every 5
-    assert doubled_run(config, 4.05) is None  # 202 steps -> 200: no longer than now
-
-
-@pytest.mark.parametrize("found", [True, False])
-def test_only_a_point_without_a_diffusive_window_is_run_longer(tmp_path, found):
-    from dipsim.sweep import _longer_run
-
-    config = parse_config(
-        {
-            **{k: TINY[k] for k in ("system", "run", "output")},
-            "system": {**TINY["system"], "volume_fraction": 0.1},
-        }
-    )
-    (tmp_path / "analysis").mkdir()
-    summary = {"diffusive_window": {"found": found}}
-    (tmp_path / "analysis" / "summary.json").write_text(json.dumps(summary))
-    longer = _longer_run(tmp_path, config, 100.0)
-    assert (longer is None) == found
-    assert _longer_run(tmp_path, config, None) is None  # no [extend]
-
-
 def test_damaged_checkpoint_fails_its_point_and_the_others_go_on(reference, tmp_path, capsys):
     import shutil
 
@@ -632,156 +597,14 @@ def test_bad_options_and_directories_exit_2_and_touch_nothing(tmp_path, capsys):
     assert (other / SWEEP_FILE).read_text() == load_sweep(path).to_toml()
 
 
-def test_threads_reach_every_point_and_size_the_local_cluster(reference, tmp_path, monkeypatch):
+def test_threads_reach_every_point(reference, tmp_path):
     """--threads N: each point's model gets N far-field threads (the stand-in refuses any other
-    count), its trajectory and analysis as with one thread; a local cluster gets a worker per N
-    cores, at most one per pending point."""
+    count), its trajectory and analysis as with one thread (the local cluster's size:
+    test_sweep_cluster.py)."""
     path = write_sweep(tmp_path / "tiny.toml", TINY)
     result = run_sweep(path, tmp_path / "tiny", model_factory=two_thread_model, threads=2)
     assert [o.status for o in result.outcomes] == ["done"] * 3, result.outcomes
     assert_same_points(result.directory, reference.directory)
-    monkeypatch.setattr(dipsim.sweep, "local_cores", lambda: 16)
-    assert [dipsim.sweep.local_workers(13, t) for t in (1, 2, 3, 16, 32)] == [13, 8, 5, 1, 1]
-    assert dipsim.sweep.local_workers(1, 1) == 1
-
-
-HEAP_PROBE = """
-import resource, sys
-import numpy as np
-from dipsim.sweep import steady_heap
-fixed = sys.argv[1] == "steady" and steady_heap()
-np.ones(1 << 17)  # 1 MiB: once, so that the heap has grown to it
-before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-for _ in range(200):
-    np.ones(1 << 17)  # allocated, written, freed: a step's temporary array
-print(fixed, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
-"""
-
-
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc malloc")
-def test_a_steady_heap_stops_the_page_faults_of_dasks_malloc_setting():
-    """Under dask's MALLOC_TRIM_THRESHOLD_=65536 every freed 1 MiB array is unmapped and its
-    256 pages fault in again when the next is written; after steady_heap() they stay mapped."""
-    env = {**os.environ, "MALLOC_TRIM_THRESHOLD_": "65536"}
-    faults = {}
-    for mode in ("dask", "steady"):
-        out = subprocess.run(
-            [sys.executable, "-c", HEAP_PROBE, mode], env=env, capture_output=True, text=True
-        )
-        assert out.returncode == 0, out.stderr
-        fixed, faults[mode] = out.stdout.split()
-        assert fixed == str(mode == "steady")
-    assert int(faults["dask"]) >= 200 * 256  # a fault per page of every array
-    assert int(faults["steady"]) < 200  # not one per array
-
-
-def test_points_are_the_product_of_the_swept_lists(tmp_path):
-    gsd_like = tmp_path / "start.gsd"
-    gsd_like.write_bytes(b"")  # only its existence is checked when the config is resolved
-    raw = {
-        "sweep": {"seed": [1, 2], "volume_fraction": [0.1, 0.25], "n_particles": [200, 400]},
-        "system": {"initial": "start.gsd"},
-        "run": {"t_total": 10.0, "t_discard": 2.0},
-        "analysis": {"msd_max_lag_fraction": 0.2, "msd_window": [1, 4]},
-    }
-    sweep = parse_sweep(raw, base_dir=tmp_path)
-    assert len(sweep.points) == 8
-    assert sweep.points[0].name == "phi0.1_N200_seed1"
-    assert sweep.points[-1].name == "phi0.25_N400_seed2"
-    for p in sweep.points:
-        s = p.config.system
-        assert (s.volume_fraction, s.n_particles, s.seed) == (
-            p.values["volume_fraction"],
-            p.values["n_particles"],
-            p.values["seed"],
-        )
-        assert s.initial == str(gsd_like.resolve())
-        # each point is exactly what dipsim run makes of the base with the swept values
-        point_raw = {k: dict(v) for k, v in raw.items() if k not in ("sweep", "analysis")}
-        point_raw["system"].update(p.values)
-        assert p.config == parse_config(point_raw, base_dir=tmp_path)
-    params = sweep.analysis_parameters
-    assert params.msd_max_lag_fraction == 0.2 and params.msd_window == (1.0, 4.0)
-    assert sweep.size_key == "n_particles"
-    # the stored sweep resolves to the same points from anywhere (initial made absolute)
-    elsewhere = tmp_path / "elsewhere"
-    elsewhere.mkdir()
-    again = load_sweep(write_sweep(elsewhere / SWEEP_FILE, tomllib.loads(sweep.to_toml())))
-    assert again.points == sweep.points
-
-
-def test_run_and_physics_keys_can_be_swept_and_make_series():
-    from dipsim.report import PointResult, group
-
-    raw = {
-        "sweep": {"volume_fraction": [0.1, 0.3], "dt": [0.01, 0.02], "contact_distance": [2.001]},
-        "system": {"box_length": 20.0, "seed": 1},
-        "run": {"t_total": 10.0, "t_discard": 2.0},
-    }
-    sweep = parse_sweep(raw)
-    assert [p.name for p in sweep.points] == [
-        "phi0.1_dt0.01_dc2.001",
-        "phi0.1_dt0.02_dc2.001",
-        "phi0.3_dt0.01_dc2.001",
-        "phi0.3_dt0.02_dc2.001",
-    ]
-    for p in sweep.points:
-        assert p.config.run.dt == p.values["dt"] and p.config.run.t_total == 10.0
-        assert p.config.physics.contact_distance == 2.001
-    series = group(sweep, [PointResult(p, None, {}, {}) for p in sweep.points])
-    assert list(series) == [
-        "dt = 0.02, contact_distance = 2.001",
-        "dt = 0.01, contact_distance = 2.001",
-    ]
-    for groups in series.values():
-        assert [g.results[0].point.values["volume_fraction"] for g in groups] == [0.1, 0.3]
-    with pytest.raises(InputError, match=r"^run.dt: swept in \[sweep\]"):
-        parse_sweep({**raw, "run": {"dt": 0.01}})
-
-
-def test_far_field_tolerance_can_be_swept():
-    """physics.tolerance is a swept key (the tolerance study): each point runs at its own."""
-    raw = {
-        "sweep": {"volume_fraction": [0.1], "tolerance": [1e-6, 1e-3]},
-        "system": {"box_length": 20.0, "seed": 1},
-        "run": {"t_total": 10.0, "t_discard": 2.0},
-    }
-    sweep = parse_sweep(raw)
-    assert [p.name for p in sweep.points] == ["phi0.1_tol1e-06", "phi0.1_tol0.001"]
-    assert [p.config.physics.tolerance for p in sweep.points] == [1e-6, 1e-3]
-    assert sweep.series_keys == ("tolerance",)
-    with pytest.raises(InputError, match=r"^physics.tolerance: swept in \[sweep\]"):
-        parse_sweep({**raw, "physics": {"tolerance": 1e-5}})
-
-
-def test_every_example_file_is_valid():
-    """Each file in examples/ parses: a sweep file (it has [sweep]) or a run configuration."""
-    import tomllib
-
-    from dipsim.config import load_config
-
-    files = sorted((REPO / "examples").glob("*.toml"))
-    assert len(files) >= 10
-    for path in files:
-        if "sweep" in tomllib.loads(path.read_text()):
-            assert load_sweep(path).points, path
-        else:
-            assert load_config(path).system.n_particles > 0, path
-
-
-def test_shipped_sweeps_resolve():
-    paper = load_sweep(REPO / "examples" / "paper.toml")
-    phi = [p.config.system.volume_fraction for p in paper.points]
-    assert min(phi) == 0.025 and max(phi) == 0.59 and len(phi) >= 12
-    timestep = load_sweep(REPO / "examples" / "timestep.toml")
-    assert len(timestep.points) == 12 and timestep.series_keys == ("dt",)
-    quick = load_sweep(REPO / "examples" / "quick.toml")
-    for sweep in (paper, quick):
-        for p in sweep.points:
-            c = p.config
-            assert c.output.every * c.run.dt <= 0.1 + 1e-12  # frames resolve the ballistic MSD
-            assert c.system.n_particles >= 160  # occupancy cells up to <N> = 20 (N/8)
-            assert c.run.t_total - c.run.t_discard >= 100.0
 
 
 @pytest.mark.validate
