@@ -35,3 +35,28 @@ def test_only_a_point_without_a_diffusive_window_is_run_longer(tmp_path, found):
     longer = _longer_run(tmp_path, config, 100.0)
     assert (longer is None) == found
     assert _longer_run(tmp_path, config, None) is None  # no [extend]
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ('{"diffusive_window": {"found": fal', "damaged, not JSON"),
+        ('{"diffusive_window": {"found": false}, "schema_version": [2, 0]}', "schema version 2.0"),
+    ],
+)
+def test_a_damaged_or_newer_summary_is_one_line_naming_it(tmp_path, text, message):
+    """The extension decision reads summary.json as the report does (`analysis.outputs`): a
+    damaged one or one of a newer schema major is an InputError naming the file, not a
+    traceback in the sweep's worker nor a decision on numbers it cannot read."""
+    from dipsim.errors import InputError
+
+    config = parse_config(
+        {
+            **{k: TINY[k] for k in ("system", "run", "output")},
+            "system": {**TINY["system"], "volume_fraction": 0.1},
+        }
+    )
+    (tmp_path / "analysis").mkdir()
+    (tmp_path / "analysis" / "summary.json").write_text(text)
+    with pytest.raises(InputError, match=rf"summary.json: .*{message}"):
+        _longer_run(tmp_path, config, 100.0)

@@ -8,17 +8,15 @@ other than phi and seed.
 
 from __future__ import annotations
 
-import json
 import math
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from dipsim.analysis.outputs import read_curves, read_json, read_summary
 from dipsim.errors import InputError
 from dipsim.layout import ANALYSIS_DIR, CURVES_FILE, STATUS_FILE, SUMMARY_FILE, SWEEP_FILE
-from dipsim.schema import CURVES_VERSION, SUMMARY_VERSION, VERSION_KEY, check_version
 from dipsim.sweep import Sweep, SweepPoint, load_sweep
 
 
@@ -89,37 +87,9 @@ class Group:
         )
 
 
-def _json(path: Path):
-    try:
-        return json.loads(path.read_text())
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise InputError(f"{path}: damaged, not JSON ({err})") from None
-
-
-def read_summary(path: Path) -> dict:
-    """A point's analysis/summary.json; InputError (one line naming it) when damaged or of a
-    schema this dipsim does not read (`dipsim.schema`)."""
-    summary = _json(path)
-    if not isinstance(summary, dict):
-        raise InputError(f"{path}: damaged, not a summary (a JSON {type(summary).__name__})")
-    check_version(path, summary.get(VERSION_KEY), SUMMARY_VERSION)
-    return summary
-
-
-def read_curves(path: Path) -> dict:
-    """A point's analysis/curves.npz as {name: array}; InputError as for `read_summary`."""
-    try:
-        with np.load(path, allow_pickle=False) as f:
-            curves = {k: f[k] for k in f.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
-        raise InputError(f"{path}: damaged, not a readable .npz ({err})") from None
-    check_version(path, curves.pop(VERSION_KEY, None), CURVES_VERSION)
-    return curves
-
-
 def _failures(path: Path) -> dict[str, str]:
     """{point name: error} of the failed points in the sweep's status.json."""
-    status = _json(path)
+    status = read_json(path)
     try:
         return {p["name"]: p["error"] for p in status["points"] if p["status"] == "failed"}
     except (TypeError, KeyError) as err:

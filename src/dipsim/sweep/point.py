@@ -16,12 +16,12 @@ the same run directory at once.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import replace
 from pathlib import Path
 
+from dipsim.analysis.outputs import read_summary
 from dipsim.analysis.run import run_analysis
 from dipsim.analysis.summary import AnalysisParameters
 from dipsim.config import RunConfig, load_config
@@ -61,7 +61,7 @@ def _longer_run(run_dir: Path, config: RunConfig, max_t_total: float | None) -> 
     """The next length of an analysed point whose MSD has no diffusive window, or None."""
     if max_t_total is None or not (run_dir / ANALYSIS_DIR / SUMMARY_FILE).is_file():
         return None
-    summary = json.loads((run_dir / ANALYSIS_DIR / SUMMARY_FILE).read_text())
+    summary = read_summary(run_dir / ANALYSIS_DIR / SUMMARY_FILE)
     found = summary.get("diffusive_window", {}).get("found", True)  # unknown: leave it
     return None if found else doubled_run(config, max_t_total)
 
