@@ -1,15 +1,20 @@
 """The registry of analyses: what each entry declares reaches the summary and the curves, and
 no two entries write the same key (one would silently replace the other's)."""
 
+import math
 from collections import Counter
 
 import numpy as np
 import pytest
 
+import dipsim.analysis.frames
+from dipsim.analysis.contacts import approach_pairs
 from dipsim.analysis.curves import curve_arrays
 from dipsim.analysis.registry import ANALYSES
-from dipsim.analysis.summary import summarize
+from dipsim.analysis.run import run_analysis
+from dipsim.analysis.summary import AnalysisParameters, summarize
 from dipsim.analysis.synthetic import ou_frames
+from dipsim.api import run
 from dipsim.trajectory import TrajectoryWriter, read_trajectory
 
 L = 10.0
@@ -67,3 +72,61 @@ def test_names_and_figures_are_distinct():
     assert len({a.name for a in ANALYSES}) == len(ANALYSES)
     images = [p.image for a in ANALYSES for p in a.figures]
     assert len(set(images)) == len(images)
+
+
+# Round-off: the MSD's sums over particle columns are grouped by the chunk size (~1e-16 each)
+RELATIVE = 1e-12
+
+
+def assert_close(a, b, path=""):
+    """Nested summaries (dicts, lists, numbers) equal, floats to RELATIVE."""
+    if isinstance(a, dict):
+        assert set(a) == set(b), path
+        for k in a:
+            assert_close(a[k], b[k], f"{path}/{k}")
+    elif isinstance(a, list):
+        assert len(a) == len(b), path
+        for k, (x, y) in enumerate(zip(a, b, strict=True)):
+            assert_close(x, y, f"{path}[{k}]")
+    elif isinstance(a, float) and isinstance(b, float):
+        assert math.isclose(a, b, rel_tol=RELATIVE, abs_tol=1e-300), (path, a, b)
+    else:
+        assert a == b, (path, a, b)
+
+
+@pytest.fixture(scope="module")
+def real_run(tmp_path_factory):
+    """A short run of the whole engine with contacts: 64 spheres at phi = 0.4, 151 frames."""
+    out = tmp_path_factory.mktemp("real") / "run"
+    config = {
+        "system": {"n_particles": 64, "volume_fraction": 0.4, "seed": 3},
+        "run": {"dt": 0.01, "t_total": 3.0, "t_discard": 0.6},
+        "output": {"every": 2},
+    }
+    return run(config, out, quiet=True)
+
+
+def test_a_tiny_memory_budget_gives_the_numbers_of_a_huge_one(real_run, monkeypatch):
+    """Every analysis fed two frames at a time (the approach look-back spanning many chunks)
+    gives the summary and curves of one fed the whole run at once, and the approach angles of
+    the whole positions walked back directly (approach_pairs, the oracle)."""
+    params = AnalysisParameters(contact_approach_max_time=1.0, contact_approach_distance=2.1)
+    outputs = []
+    for budget in (2 * 48 * 64, 2**40):
+        monkeypatch.setattr(dipsim.analysis.frames, "CHUNK_BYTES", budget)
+        summary, results = run_analysis(real_run, params, figures=False)
+        outputs.append((summary, curve_arrays(results)))
+    (tiny, tiny_curves), (huge, huge_curves) = outputs
+    assert_close(tiny, huge)
+    assert set(tiny_curves) == set(huge_curves)
+    for key, value in tiny_curves.items():
+        np.testing.assert_allclose(value, huge_curves[key], rtol=RELATIVE, err_msg=key)
+
+    traj = read_trajectory(real_run / "trajectory.gsd")
+    first, last = (int(traj.step[k]) for k in (np.searchsorted(traj.time, 0.6 - 1e-9), -1))
+    onsets = traj.contacts.onsets.in_steps(first, last)
+    _, theta = approach_pairs(onsets, traj.step, traj.positions, traj.box_length, 2.1, 50)
+    approach = tiny["contacts_by_definition"]["approach"]
+    assert approach["onsets_without_approach"] == np.isnan(theta).sum()
+    assert approach["count"] == np.isfinite(theta).sum() > 0
+    assert tiny["contacts_by_definition"]["onset"]["count"] == len(onsets)

@@ -12,6 +12,7 @@ import pytest
 from dipsim.contact_log import ContactLog, Contacts
 from dipsim.records import FrameData
 from dipsim.trajectory import (
+    TrajectoryReader,
     TrajectoryWriter,
     read_frame,
     read_metadata,
@@ -131,6 +132,42 @@ def test_schema_1_and_2_give_the_same_contact_log(tmp_path, rng, start, stop):
     assert_same_log(one.contacts, two.contacts)
     assert one.contacts.first_step == 10 * max(start - 1, 0)
     assert two.contacts.last_step == one.step[-1]
+
+
+@pytest.mark.parametrize("name", ["schema1_records.gsd", "schema1_synthetic.gsd", "schema 2"])
+@pytest.mark.parametrize("size", [1, 3])
+def test_a_reader_in_chunks_gives_the_whole_trajectory(tmp_path, rng, name, size):
+    """Chunks of frames read one after another (and slices of the trajectory read whole) hold
+    its positions, velocities, per-frame records, contact counts, angle classes and onsets:
+    what the streaming analyses read (a chunk's ends are those its frames record)."""
+    path = DATA / name
+    if name == "schema 2":
+        path = tmp_path / "2.gsd"
+        _write(path, _frames(rng, count=8))
+    whole = read_trajectory(path)
+    with TrajectoryReader(path) as reader:
+        for key in ("step", "time", "steps_covered", "displacement_sq"):
+            np.testing.assert_array_equal(getattr(reader, key), getattr(whole, key), err_msg=key)
+        assert (reader.n_particles, reader.box_length) == (whole.n_particles, whole.box_length)
+        for pieces in (
+            [reader.read(a, a + size) for a in range(0, reader.n_frames, size)],
+            [whole.read(a, a + size) for a in range(0, len(whole.step), size)],
+        ):
+            for key in ("positions", "velocities", "step", "time", "steps_covered"):
+                got = np.concatenate([getattr(p, key) for p in pieces])
+                np.testing.assert_array_equal(got, getattr(whole, key), err_msg=key)
+            logs = [p.contacts for p in pieces]
+            assert [g.first_step for g in logs[1:]] == [g.last_step for g in logs[:-1]]
+            assert logs[0].first_step == whole.contacts.first_step
+            np.testing.assert_array_equal(
+                np.concatenate([g.count for g in logs]), whole.contacts.count
+            )
+            np.testing.assert_array_equal(np.concatenate([g.bin for g in logs]), whole.contacts.bin)
+            onsets = Contacts.concatenate([g.onsets for g in logs])
+            for key in ("step", "i", "j", "theta", "R"):
+                want = getattr(whole.contacts.onsets, key)
+                np.testing.assert_array_equal(getattr(onsets, key), want, err_msg=key)
+    assert len(whole.contacts.onsets) > 0
 
 
 def test_contact_statistics_equal_from_either_schema(tmp_path):

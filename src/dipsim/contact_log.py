@@ -104,6 +104,19 @@ class ContactLog:
         """Where each step's bins start in ``bin`` (len(count) + 1 entries)."""
         return np.concatenate([[0], np.cumsum(self.count, dtype=np.int64)])
 
+    def in_steps(self, first_step: int, last_step: int) -> ContactLog:
+        """The log of the steps first_step < s <= last_step (within this log's)."""
+        a = min(max(first_step, self.first_step), self.last_step) - self.first_step
+        b = min(max(last_step, self.first_step), self.last_step) - self.first_step
+        offsets = self.offsets()
+        return ContactLog(
+            self.first_step + a,
+            self.count[a:b],
+            self.bin[offsets[a] : offsets[max(a, b)]],
+            self.onsets.in_steps(first_step, last_step),
+            self.ends.in_steps(first_step, last_step),
+        )
+
 
 @dataclass(frozen=True)
 class TrackedSteps:

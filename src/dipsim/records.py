@@ -8,6 +8,7 @@ Contact tables (:class:`~dipsim.contact_log.Contacts`) and logs live in `contact
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,6 +29,11 @@ class FrameData:
     steps_covered: int = 0
     contacts: Contacts = field(default_factory=Contacts)
     displacement_sq: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+# the arrays of a Trajectory with one row per frame
+_PER_FRAME = ("step", "time", "positions", "velocities", "min_separation", "ev_iterations")
+_PER_FRAME = (*_PER_FRAME, "steps_covered")
 
 
 @dataclass(frozen=True)
@@ -53,3 +59,18 @@ class Trajectory:
     @property
     def n_particles(self) -> int:
         return self.positions.shape[1]
+
+    def read(self, start: int = 0, stop: int | None = None) -> Trajectory:
+        """Frames [start, stop) with the contacts of the steps they cover, as
+        :meth:`dipsim.trajectory.TrajectoryReader.read` gives them from the file."""
+        k = range(len(self.step))[start:stop]
+        a, b = k.start, max(k.start, k.stop)
+        first = int(self.step[a] - self.steps_covered[a]) if b > a else self.contacts.first_step
+        last = int(self.step[b - 1]) if b > a else first
+        moved = None if self.displacement_sq is None else self.displacement_sq[a:b]
+        return dataclasses.replace(
+            self,
+            **{name: getattr(self, name)[a:b] for name in _PER_FRAME},
+            contacts=self.contacts.in_steps(first, last),
+            displacement_sq=moved,
+        )

@@ -24,6 +24,7 @@ statistic is the same from either.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -274,67 +275,135 @@ def read_metadata(path) -> dict:
 
 
 def read_trajectory(path, start: int = 0, stop: int | None = None) -> Trajectory:
-    """Read frames [start, stop) of a dipsim GSD trajectory (schema 1 or 2) into arrays.
+    """Read frames [start, stop) of a dipsim GSD trajectory (schema 1 or 2) into arrays
+    (:meth:`TrajectoryReader.read`). An unknown schema version is an InputError."""
+    with TrajectoryReader(path) as reader:
+        return reader.read(start, stop)
 
-    Frame by frame through the GSD file layer (HOOMD schema: a chunk a frame lacks is frame
-    0's, or the schema default where frame 0 lacks it too), straight into output arrays of
-    the final size: peak memory is about the result's size. The contacts are those of the
-    steps the frames cover, as a ContactLog (schema 1: rebuilt by a ContactTracker, primed with
-    the frame before ``start``). An unknown schema version is an InputError."""
-    with gsd.fl.open(str(path), mode="r") as f:
-        frames = range(f.nframes)[start:stop]
 
-        def chunk(frame, name, default=None):
-            for k in (frame, 0):
-                if f.chunk_exists(k, name):
-                    return f.read_chunk(k, name)
-            if default is None:
-                raise KeyError(f"{path}: no chunk {name} in frame {frame} or frame 0")
-            return default
+class TrajectoryReader:
+    """A dipsim GSD trajectory open for reading in pieces, so that an analysis holds a bounded
+    number of frames at a time: the per-frame scalars of every frame (``step``, ``time``,
+    ``steps_covered``, ``displacement_sq``, read once, on first use) and :meth:`read` of any
+    frames. The same attributes as a :class:`~dipsim.records.Trajectory`, less its arrays of
+    particles; an unknown schema version is an InputError."""
 
-        meta = json.loads(f.read_chunk(0, _LOG_CHUNK + "metadata_json").tobytes().decode())
-        schema = meta.get("schema_version")
-        if schema not in READABLE_SCHEMAS:
-            raise InputError(
-                f"{path}: trajectory schema version {schema!r}; this dipsim "
-                f"(schema {SCHEMA_VERSION}) reads versions {', '.join(map(str, READABLE_SCHEMAS))}"
-            )
-        first = frames[0] if frames else 0
-        L = float(chunk(first, "configuration/box")[0]) if frames else float("nan")
-        n = len(chunk(first, "particles/position")) if frames else 0
-        pos = np.empty((len(frames), n, 3))
-        vel = np.empty((len(frames), n, 3))
+    def __init__(self, path):
+        self.path = path
+        self._file = gsd.fl.open(str(path), mode="r")
+        try:
+            blob = self._file.read_chunk(0, _LOG_CHUNK + "metadata_json")
+            self.metadata = json.loads(blob.tobytes().decode())
+            self.schema = self.metadata.get("schema_version")
+            if self.schema not in READABLE_SCHEMAS:
+                readable = ", ".join(map(str, READABLE_SCHEMAS))
+                raise InputError(
+                    f"{path}: trajectory schema version {self.schema!r}; this dipsim "
+                    f"(schema {SCHEMA_VERSION}) reads versions {readable}"
+                )
+            self.n_frames = self._file.nframes
+            self.box_length, self.n_particles = self._shape(0)
+        except BaseException:
+            self._file.close()
+            raise
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self) -> None:
+        self._file.close()
+
+    @property
+    def t_discard(self) -> float:
+        return float(self.metadata.get("t_discard", 0.0))
+
+    def _chunk(self, frame, name, default=None):
+        """HOOMD schema: a chunk a frame lacks is frame 0's, or ``default`` where frame 0 lacks
+        it too."""
+        for k in (frame, 0):
+            if self._file.chunk_exists(k, name):
+                return self._file.read_chunk(k, name)
+        if default is None:
+            raise KeyError(f"{self.path}: no chunk {name} in frame {frame} or frame 0")
+        return default
+
+    def _shape(self, frame: int) -> tuple[float, int]:
+        if frame >= self.n_frames:
+            return float("nan"), 0
+        L = float(self._chunk(frame, "configuration/box")[0])
+        return L, len(self._chunk(frame, "particles/position"))
+
+    def _logs(self, frames: range) -> dict[str, np.ndarray]:
+        """step, the _FRAME_LOGS and (schema 2) displacement_sq of ``frames``."""
         logs = {name: np.empty(len(frames)) for name in _FRAME_LOGS}
         step = np.empty(len(frames), np.int64)
+        for t, k in enumerate(frames):
+            step[t] = self._chunk(k, "configuration/step", _NO_STEP)[0]
+            for name, values in logs.items():
+                values[t] = self._chunk(k, _LOG_CHUNK + name)[0]
+        logs["step"] = step
+        logs["steps_covered"] = logs["steps_covered"].astype(np.int64)
+        logs["ev_iterations"] = logs["ev_iterations"].astype(np.int64)
+        logs["displacement_sq"] = None
+        if self.schema >= 2:
+            name = _LOG_CHUNK + "displacement_sq"
+            moved = [self._chunk(k, name) for k in frames]
+            logs["displacement_sq"] = np.array(moved).reshape(len(frames), 3)
+        return logs
+
+    @functools.cached_property
+    def _all_logs(self) -> dict[str, np.ndarray]:
+        return self._logs(range(self.n_frames))
+
+    @property
+    def step(self) -> np.ndarray:
+        return self._all_logs["step"]
+
+    @property
+    def time(self) -> np.ndarray:
+        return self._all_logs["time"]
+
+    @property
+    def steps_covered(self) -> np.ndarray:
+        return self._all_logs["steps_covered"]
+
+    @property
+    def displacement_sq(self) -> np.ndarray | None:
+        return self._all_logs["displacement_sq"]
+
+    def read(self, start: int = 0, stop: int | None = None) -> Trajectory:
+        """Frames [start, stop) into arrays of the final size (peak memory about the result's
+        size), with the contacts of the steps the frames cover, as a ContactLog (schema 1:
+        rebuilt by a ContactTracker, primed with the frame before ``start``)."""
+        frames = range(self.n_frames)[start:stop]
+        L, n = self._shape(frames[0] if frames else self.n_frames)
+        pos = np.empty((len(frames), n, 3))
+        vel = np.empty((len(frames), n, 3))
         zeros = np.zeros((n, 3))  # schema defaults: image, velocity
         for t, k in enumerate(frames):
-            image = chunk(k, "particles/image", zeros)
-            pos[t] = chunk(k, "particles/position") + 0.5 * L + image * L
-            vel[t] = chunk(k, "particles/velocity", zeros)
-            step[t] = chunk(k, "configuration/step", _NO_STEP)[0]
-            for name, values in logs.items():
-                values[t] = chunk(k, _LOG_CHUNK + name)[0]
-        displacement = None
-        if schema >= 2:
-            name = _LOG_CHUNK + "displacement_sq"
-            displacement = np.array([chunk(k, name) for k in frames]).reshape(len(frames), 3)
-        covered = logs["steps_covered"].astype(np.int64)
+            image = self._chunk(k, "particles/image", zeros)
+            pos[t] = self._chunk(k, "particles/position") + 0.5 * L + image * L
+            vel[t] = self._chunk(k, "particles/velocity", zeros)
+        logs = self._logs(frames)
+        step, covered = logs["step"], logs["steps_covered"]
         first_step = int(step[0] - covered[0]) if frames else 0
-        read = _compact_contacts if schema == 2 else _tracked_records
-        contacts = read(chunk, frames, n, first_step, step)
-    return Trajectory(
-        step=step,
-        time=logs["time"],
-        box_length=L,
-        positions=pos,
-        velocities=vel,
-        min_separation=logs["min_separation"],
-        ev_iterations=logs["ev_iterations"].astype(np.int64),
-        steps_covered=covered,
-        contacts=contacts,
-        metadata=meta,
-        displacement_sq=displacement,
-    )
+        read = _compact_contacts if self.schema == 2 else _tracked_records
+        return Trajectory(
+            step=step,
+            time=logs["time"],
+            box_length=L,
+            positions=pos,
+            velocities=vel,
+            min_separation=logs["min_separation"],
+            ev_iterations=logs["ev_iterations"],
+            steps_covered=covered,
+            contacts=read(self._chunk, frames, n, first_step, step),
+            metadata=self.metadata,
+            displacement_sq=logs["displacement_sq"],
+        )
 
 
 def _fill(chunk, frames, prefix: str, names, dtypes) -> dict[str, np.ndarray]:

@@ -103,10 +103,6 @@ class ContactStatistics(Analysis):
             raise InputError(f"theta_c = {theta_c}: must be a multiple of pi/200, k pi / 200")
         self.blocking = blocking or BlockAverage()
 
-    # contact classes per chunk: the counts are made a chunk of whole steps at a time, so the
-    # working memory does not grow with the run (dense runs have ~10^3 contacts per step)
-    chunk_records = 4_000_000
-
     def compute(
         self, log: ContactLog, first_step: int, last_step: int, n_particles: int
     ) -> ContactStatistics:
@@ -127,13 +123,7 @@ class ContactStatistics(Analysis):
             return self.from_events(on.step - first_step - 1, att, n_steps, n_particles)
         a, b = first_step - log.first_step, last_step - log.first_step
         total = np.asarray(log.count[a:b], np.float64)
-        att = np.zeros(n_steps)
-        offsets = log.offsets()
-        for s0, s1 in _step_chunks(offsets, a, b, self.chunk_records):
-            lo, hi = offsets[s0], offsets[s1]
-            below = np.concatenate([[0], np.cumsum(log.bin[lo:hi] < self._k, dtype=np.int64)])
-            att[s0 - a : s1 - a] = np.diff(below[offsets[s0 : s1 + 1] - lo])
-        return self.from_series(total, att, n_particles)
+        return self.from_series(total, attractive_per_step(log, a, b, self._k), n_particles)
 
     def compute_shell(self, positions, box_length: float, r_shell: float) -> ContactStatistics:
         """``shell``: pairs closer than r_shell in each frame of positions (F, N, 3)."""
@@ -186,6 +176,22 @@ class ContactStatistics(Analysis):
             self.repulsive_fraction = float("nan")
             self.repulsive_fraction_error = float("nan")
         return self
+
+
+# contact classes per chunk: the counts are made a chunk of whole steps at a time, so the
+# working memory does not grow with the run (dense runs have ~10^3 contacts per step)
+CHUNK_RECORDS = 4_000_000
+
+
+def attractive_per_step(log: ContactLog, a: int, b: int, k: int) -> np.ndarray:
+    """Contacts with angle class < k (Theta < k pi/200) at each of the log's steps a .. b - 1."""
+    att = np.zeros(b - a, np.int64)
+    offsets = log.offsets()
+    for s0, s1 in _step_chunks(offsets, a, b, CHUNK_RECORDS):
+        lo, hi = offsets[s0], offsets[s1]
+        below = np.concatenate([[0], np.cumsum(log.bin[lo:hi] < k, dtype=np.int64)])
+        att[s0 - a : s1 - a] = np.diff(below[offsets[s0 : s1 + 1] - lo])
+    return att
 
 
 def shell_contacts(positions, box_length: float, r_shell: float):
@@ -256,6 +262,67 @@ def _approach_kernel(before, i, j, positions, L, r_far, max_frames, R, theta):
             k -= 1
 
 
+LOG_DEFINITIONS = ("per_step", "onset", "approach")  # those ContactSeries counts
+
+
+class ContactSeries:
+    """Per-step counts of the steps first_step < s <= last_step under the definitions that read
+    the contact log (LOG_DEFINITIONS): all contacts, those with Theta < each of ``thetas``, and
+    (onset, approach) those attractive by the pair's sign; with their angle counts on
+    ANGLE_EDGES. Accumulated a chunk of consecutive frames at a time (:meth:`add`), so that
+    neither the angle classes of every step nor every frame are held: the approach angles
+    look back through a ring of the last ``max_frames`` frames (:func:`approach_pairs`, which
+    walks back at most that many)."""
+
+    def __init__(self, first_step, last_step, thetas, mechanism, box_length, r_far, max_frames):
+        n = int(last_step) - int(first_step)
+        self.first_step, self.last_step = int(first_step), int(last_step)
+        self.thetas = tuple(dict.fromkeys(float(t) for t in thetas))
+        self.mechanism, self.box_length = mechanism, float(box_length)
+        self.r_far, self.max_frames = float(r_far), int(max_frames)
+        self.total = {d: np.zeros(n, np.int32) for d in LOG_DEFINITIONS}
+        self.attractive = {
+            (d, t): np.zeros(n, np.int32) for d in LOG_DEFINITIONS for t in self.thetas
+        }
+        self.by_sign = {d: np.zeros(n, np.int32) for d in SIGN_DEFINITIONS if d in LOG_DEFINITIONS}
+        self.angle_counts = {d: np.zeros(ANGLE_BINS, np.int64) for d in LOG_DEFINITIONS}
+        self.without_approach = 0
+        self._ring_steps, self._ring = np.empty(0, np.int64), None
+
+    def add(self, chunk) -> None:
+        """The next frames (a :class:`~dipsim.records.Trajectory` of consecutive frames, the
+        first following the last added) and the contacts of the steps they cover."""
+        steps = np.concatenate([self._ring_steps, chunk.step])
+        ring = (
+            chunk.positions if self._ring is None else np.concatenate([self._ring, chunk.positions])
+        )
+        log = chunk.contacts.in_steps(self.first_step, self.last_step)
+        a = log.first_step - self.first_step
+        b = a + len(log.count)
+        self.total["per_step"][a:b] = log.count
+        self.angle_counts["per_step"] += np.bincount(log.bin, minlength=ANGLE_BINS)
+        for t in self.thetas:
+            k = bin_of_threshold(t)
+            if k is not None:  # else per_step is refused (ContactStatistics)
+                self.attractive["per_step", t][a:b] = attractive_per_step(log, 0, b - a, k)
+        on = log.onsets
+        R, theta = approach_pairs(on, steps, ring, self.box_length, self.r_far, self.max_frames)
+        found = np.isfinite(theta)
+        self.without_approach += int((~found).sum())
+        index = on.step - self.first_step - 1
+        for d, i, R_d, theta_d in (
+            ("onset", index, on.R, on.theta),
+            ("approach", index[found], R[found], theta[found]),
+        ):
+            np.add.at(self.total[d], i, 1)
+            for t in self.thetas:
+                np.add.at(self.attractive[d, t], i[is_attractive(theta_d, t)], 1)
+            np.add.at(self.by_sign[d], i[is_attractive_by_sign(R_d, theta_d, self.mechanism)], 1)
+            self.angle_counts[d] += angle_counts(theta_d)
+        keep = max(0, len(steps) - self.max_frames)
+        self._ring_steps, self._ring = steps[keep:], ring[keep:].copy()  # not the whole chunk
+
+
 class ContactAngles(Analysis):
     """P(Theta) of contacts on the angle classes ANGLE_EDGES (density over [0, pi/2])."""
 
@@ -263,28 +330,27 @@ class ContactAngles(Analysis):
         """Time-weighted (every step a contact lasts) and per event (the angle at onset)."""
         a, b = first_step - log.first_step, last_step - log.first_step
         offsets = log.offsets()
-        self.edges = ANGLE_EDGES
         counts = np.zeros(ANGLE_BINS, np.int64)
-        for s0, s1 in _step_chunks(offsets, a, b, ContactStatistics.chunk_records):
+        for s0, s1 in _step_chunks(offsets, a, b, CHUNK_RECORDS):
             counts += np.bincount(log.bin[offsets[s0] : offsets[s1]], minlength=ANGLE_BINS)
         onset = log.onsets.in_steps(first_step, last_step).theta
-        self.per_step = _density(counts)
-        self.onset = _density(np.histogram(onset, ANGLE_EDGES)[0])
-        self.n_per_step, self.n_onset = int(counts.sum()), len(onset)
-        return self
+        return self.compute_counts(per_step=counts, onset=angle_counts(onset))
 
     def compute_shell(self, theta) -> ContactAngles:
         """``shell``: the angles of shell pairs (:func:`shell_contacts`)."""
-        self.shell = _density(np.histogram(theta, ANGLE_EDGES)[0])
-        self.n_shell = len(theta)
-        return self
+        return self.compute_counts(shell=angle_counts(theta))
 
     def compute_approach(self, theta) -> ContactAngles:
         """``approach``: the approach angles of onsets (:func:`approach_angles`; NaN left out)."""
-        theta = np.asarray(theta, np.float64)
-        theta = theta[np.isfinite(theta)]
-        self.approach = _density(np.histogram(theta, ANGLE_EDGES)[0])
-        self.n_approach = len(theta)
+        return self.compute_counts(approach=angle_counts(theta))
+
+    def compute_counts(self, **counts) -> ContactAngles:
+        """P(Theta) of each definition named from its counts on ANGLE_EDGES (a chunk at a time
+        summed): sets ``<definition>`` (the density) and ``n_<definition>``."""
+        self.edges = ANGLE_EDGES
+        for name, c in counts.items():
+            setattr(self, name, _density(c))
+            setattr(self, f"n_{name}", int(np.sum(c)))
         return self
 
     def plot(self, ax):
@@ -293,6 +359,12 @@ class ContactAngles(Analysis):
 
         curves = {k: getattr(self, k) for k in DEFINITIONS if hasattr(self, k)}
         return plot_contact_angles(ax, self.edges, curves, THETA_C)
+
+
+def angle_counts(theta) -> np.ndarray:
+    """Counts of the finite angles ``theta`` on ANGLE_EDGES (NaN left out)."""
+    theta = np.asarray(theta, np.float64)
+    return np.histogram(theta[np.isfinite(theta)], ANGLE_EDGES)[0]
 
 
 def _density(counts) -> np.ndarray:

@@ -1,10 +1,22 @@
-"""Choosing the frames an analysis uses: the steady state after t_discard, even subsamples."""
+"""Choosing the frames an analysis uses: the steady state after t_discard, even subsamples, and
+how many frames it holds at a time."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from dipsim.errors import InputError
+
+# The memory budget every chunk size of the analyses derives from: the frames read at a time
+# (positions and velocities, 48 B per sphere and frame), the look-back of the approach angles
+# and the particle columns of the MSD's FFT each take about this much.
+CHUNK_BYTES = 64 * 2**20
+BYTES_PER_SPHERE_FRAME = 48  # positions and velocities, float64
+
+
+def chunk_frames(n_particles: int) -> int:
+    """Frames of ``n_particles`` spheres held at a time within CHUNK_BYTES."""
+    return max(1, int(CHUNK_BYTES // (BYTES_PER_SPHERE_FRAME * max(n_particles, 1))))
 
 
 def steady_state_start(time, t_discard: float, min_frames: int = 2) -> int:

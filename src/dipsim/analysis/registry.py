@@ -4,9 +4,10 @@ what it gives the outputs: summary entries, blocking flags, provenance items, cu
 (``analysis/curves.npz``) and figures. `ANALYSES` is their order (that of the figures and of
 the curves in the file).
 
-Everything an analysis writes is read from its result alone, never from the trajectory: a
-streaming ``compute`` (an accumulator fed frame by frame, ending in the same result) can later
-replace the one that reads the steady state whole without touching the rest.
+Everything an analysis writes is read from its result alone, never from the trajectory. No
+analysis holds every frame: those that use every frame accumulate a chunk of frames at a time
+(``Steady.chunks``, frames.CHUNK_BYTES), the subsampled ones read only their frames
+(``Steady.frames``), so the memory does not grow with the run's length.
 
 Frame use: the MSD, velocities and contacts use every frame (every step for contacts) after
 t_discard; p(r, z), occupancy and minimum separation use at most ``*_max_frames`` frames spread
@@ -27,25 +28,27 @@ import numpy as np
 
 from dipsim.analysis.contacts import (
     DEFINITIONS,
+    LOG_DEFINITIONS,
     SIGN_DEFINITIONS,
     ContactAngles,
+    ContactSeries,
     ContactStatistics,
-    approach_pairs,
     is_attractive_by_sign,
     shell_contacts,
 )
-from dipsim.analysis.frames import subsample
+from dipsim.analysis.frames import chunk_frames, subsample
 from dipsim.analysis.min_separation import MinimumSeparation
 from dipsim.analysis.msd import MeanSquaredDisplacement
 from dipsim.analysis.occupancy import REPORTED_MEAN_COUNTS, Occupancy, default_mean_counts
 from dipsim.analysis.pair_distribution import PairDistribution
-from dipsim.analysis.velocity import VelocityStatistics
+from dipsim.analysis.velocity import VelocityStatistics, frame_moments
 from dipsim.config import PhysicsConfig
 from dipsim.periodic_box import wrap
-from dipsim.records import Trajectory
 
 if TYPE_CHECKING:
     from dipsim.analysis.summary import AnalysisParameters
+    from dipsim.records import Trajectory
+    from dipsim.trajectory import TrajectoryReader
 
 # Theta_c / pi of the sensitivity study (issue #14): f is reported at each, per definition
 THETA_C_FRACTIONS = (0.05, 0.08, 0.11, 0.14, 0.2)
@@ -62,9 +65,10 @@ _CONTACT_UNITS = {
 class Steady:
     """The steady state of one trajectory, what every analysis reads: the frames from ``start``
     (``dt_frame`` apart) and the steps first_step < s <= last_step; the contact pairs several
-    analyses share are found once, on first use."""
+    analyses share are found once, on first use. ``traj`` is a whole Trajectory or a
+    TrajectoryReader of the file: per-frame scalars and ``read(start, stop)``."""
 
-    traj: Trajectory
+    traj: Trajectory | TrajectoryReader
     params: AnalysisParameters
     t_discard: float
     start: int
@@ -81,12 +85,22 @@ class Steady:
         return self.traj.n_particles
 
     @property
-    def x(self) -> np.ndarray:
-        return self.traj.positions[self.start :]
-
-    @property
     def F(self) -> int:
-        return len(self.traj.positions) - self.start
+        return len(self.traj.step) - self.start
+
+    def chunks(self, first: int | None = None):
+        """The frames from ``first`` (default ``start``) to the end, chunk_frames(N) at a time
+        (Trajectory pieces with the contacts of the steps they cover)."""
+        n, size = len(self.traj.step), chunk_frames(self.N)
+        for a in range(self.start if first is None else first, n, size):
+            yield self.traj.read(a, min(a + size, n))
+
+    def frames(self, indices) -> np.ndarray:
+        """Positions of the steady-state frames ``indices`` (subsampled: a bounded number)."""
+        x = np.empty((len(indices), self.N, 3))
+        for row, k in enumerate(indices):
+            x[row] = self.traj.read(self.start + k, self.start + k + 1).positions[0]
+        return x
 
     @functools.cached_property
     def physics(self) -> dict:
@@ -101,30 +115,40 @@ class Steady:
         d_c = self.physics.get("contact_distance", PhysicsConfig.contact_distance)
         return d_c + self.params.contact_shell_delta
 
-    @functools.cached_property
-    def shell_frames(self) -> np.ndarray:
+    @property
+    def shell_indices(self) -> np.ndarray:
         """The frames of the ``shell`` contacts (and of the overlaps)."""
-        return self.x[subsample(self.F, self.params.contact_shell_max_frames)]
+        return subsample(self.F, self.params.contact_shell_max_frames)
 
     @functools.cached_property
     def shell(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(frame, Theta, R) of the pairs closer than the shell distance in ``shell_frames``."""
-        return shell_contacts(self.shell_frames, self.L, self.shell_distance)
+        """(frame, Theta, R) of the pairs closer than the shell distance in the shell frames."""
+        return shell_contacts(self.frames(self.shell_indices), self.L, self.shell_distance)
+
+    @property
+    def approach_frames(self) -> int:
+        """The look-back of the approach angles: contact_approach_max_time in frames."""
+        return int(np.ceil(self.params.contact_approach_max_time / self.dt_frame - 1e-9))
 
     @functools.cached_property
-    def onsets(self):
-        return self.traj.contacts.onsets.in_steps(self.first_step, self.last_step)
-
-    @functools.cached_property
-    def approach(self) -> tuple[np.ndarray, np.ndarray]:
-        """(R, Theta) of each onset's pair when last contact_approach_distance apart (NaN if
-        not within the look-back)."""
-        p = self.params
-        frames = int(np.ceil(p.contact_approach_max_time / self.dt_frame - 1e-9))
-        t = self.traj
-        return approach_pairs(
-            self.onsets, t.step, t.positions, self.L, p.contact_approach_distance, frames
+    def contact_series(self) -> ContactSeries:
+        """Per-step contact counts of the definitions that read the log, at every Theta_c
+        reported, from one pass over the frames (from the approach look-back before the
+        steady state)."""
+        p, frames = self.params, self.approach_frames
+        thetas = (p.theta_c, *(q * np.pi for q in THETA_C_FRACTIONS))
+        series = ContactSeries(
+            self.first_step,
+            self.last_step,
+            thetas,
+            self.mechanism,
+            self.L,
+            p.contact_approach_distance,
+            frames,
         )
+        for chunk in self.chunks(max(0, self.start - frames)):
+            series.add(chunk)
+        return series
 
 
 def _nothing(result) -> dict:
@@ -170,9 +194,14 @@ def _entry(value, error, units: str, **flags) -> dict:
 
 def _msd(s: Steady) -> MeanSquaredDisplacement:
     p = s.params
+    x = np.empty((s.F, s.N, 3))
+    row = 0
+    for chunk in s.chunks():
+        x[row : row + len(chunk.step)] = chunk.positions
+        row += len(chunk.step)
     return MeanSquaredDisplacement(
         p.msd_window, p.msd_slope_tolerance, p.msd_max_lag_fraction
-    ).compute(s.x, s.dt_frame)
+    ).compute(x, s.dt_frame)
 
 
 def _msd_summary(msd: MeanSquaredDisplacement) -> dict:
@@ -223,9 +252,16 @@ def _velocity_summary(vel: VelocityStatistics) -> dict:
     return out
 
 
+def _velocity(s: Steady) -> VelocityStatistics:
+    moments = [frame_moments(chunk.velocities) for chunk in s.chunks()]
+    return VelocityStatistics().compute_moments(
+        *(np.concatenate(m) for m in zip(*moments, strict=True))
+    )
+
+
 VELOCITY = Analysis(
     "velocity",
-    lambda s: VelocityStatistics().compute(s.traj.velocities[s.start :]),
+    _velocity,
     summary=_velocity_summary,
     converged=lambda vel: {
         f"velocity_std_{n}": b.converged for n, b in zip("xyz", vel.variance_blocks, strict=True)
@@ -264,7 +300,7 @@ def _pair_distribution(s: Steady) -> PairDistribution:
     bins_fit = np.floor(0.5 * s.L / p.pair_bin_width * (1.0 + 1e-12))
     extent = min(p.pair_extent, p.pair_bin_width * bins_fit)
     return PairDistribution(extent, p.pair_bin_width).compute(
-        s.x[subsample(s.F, p.pair_max_frames)], s.L
+        s.frames(subsample(s.F, p.pair_max_frames)), s.L
     )
 
 
@@ -286,7 +322,7 @@ def _occupancy(s: Steady) -> Occupancy:
     p = s.params
     return Occupancy(
         default_mean_counts(largest=min(20.0, s.N / 8.0)), p.occupancy_cells, p.occupancy_seed
-    ).compute(s.x[subsample(s.F, p.occupancy_max_frames)], s.L)
+    ).compute(s.frames(subsample(s.F, p.occupancy_max_frames)), s.L)
 
 
 def _occupancy_summary(occ: Occupancy) -> dict:
@@ -351,16 +387,14 @@ def _fraction(c: ContactStatistics) -> tuple[float, float]:
 
 def _contact_statistics(s: Steady, definition: str, theta_c: float) -> ContactStatistics:
     stats = ContactStatistics(theta_c, definition=definition)
-    if definition == "approach":
-        theta = s.approach[1]
-        return stats.compute_approach(s.onsets.step, theta, s.first_step, s.last_step, s.N)
     if definition == "shell":
         frame, theta, _ = s.shell
-        n = len(s.shell_frames)
+        n = len(s.shell_indices)
         total = np.bincount(frame, minlength=n)
         att = np.bincount(frame[theta < theta_c], minlength=n)
         return stats.from_series(total, att, s.N)
-    return stats.compute(s.traj.contacts, s.first_step, s.last_step, s.N)
+    c = s.contact_series
+    return stats.from_series(c.total[definition], c.attractive[definition, theta_c], s.N)
 
 
 def _sign_statistics(s: Steady, definition: str) -> ContactStatistics:
@@ -369,15 +403,9 @@ def _sign_statistics(s: Steady, definition: str) -> ContactStatistics:
     if definition == "shell":
         frame, theta, R = s.shell
         att = is_attractive_by_sign(R, theta, s.mechanism)
-        return stats.from_events(frame, att, len(s.shell_frames), s.N)
-    on = s.onsets
-    index, R, theta = on.step - s.first_step - 1, on.R, on.theta
-    if definition == "approach":
-        approach_R, approach_theta = s.approach
-        found = np.isfinite(approach_theta)
-        index, R, theta = index[found], approach_R[found], approach_theta[found]
-    att = is_attractive_by_sign(R, theta, s.mechanism)
-    return stats.from_events(index, att, s.last_step - s.first_step, s.N)
+        return stats.from_events(frame, att, len(s.shell_indices), s.N)
+    c = s.contact_series
+    return stats.from_series(c.total[definition], c.by_sign[definition], s.N)
 
 
 def _contacts(s: Steady) -> ContactResults:
@@ -394,7 +422,7 @@ def _contacts(s: Steady) -> ContactResults:
         by_sign={d: _fraction(_sign_statistics(s, d)) for d in SIGN_DEFINITIONS},
         shell_distance=s.shell_distance,
         approach_distance=s.params.contact_approach_distance,
-        onsets_without_approach=int(np.isnan(s.approach[1]).sum()),
+        onsets_without_approach=s.contact_series.without_approach,
         step_time=(t.time[-1] - t.time[s.start]) / max(s.last_step - s.first_step, 1),
     )
 
@@ -455,10 +483,9 @@ CONTACTS = Analysis(
 
 
 def _contact_angles(s: Steady) -> ContactAngles:
-    angles = ContactAngles().compute(s.traj.contacts, s.first_step, s.last_step)
-    angles.compute_shell(s.shell[1])
-    angles.compute_approach(s.approach[1])
-    return angles
+    counts = s.contact_series.angle_counts
+    angles = ContactAngles().compute_counts(**{d: counts[d] for d in LOG_DEFINITIONS})
+    return angles.compute_shell(s.shell[1])
 
 
 CONTACT_ANGLES = Analysis(
@@ -477,7 +504,7 @@ CONTACT_ANGLES = Analysis(
 MIN_SEPARATION = Analysis(
     "min_separation",
     lambda s: MinimumSeparation().compute(
-        s.x[subsample(s.F, s.params.min_separation_max_frames)], s.L
+        s.frames(subsample(s.F, s.params.min_separation_max_frames)), s.L
     ),
     summary=lambda minsep: {"min_separation": _entry(minsep.mean, minsep.error, "a")},
     converged=lambda minsep: {"min_separation": minsep.block.converged},
@@ -486,8 +513,8 @@ MIN_SEPARATION = Analysis(
 
 def _overlaps(s: Steady) -> tuple[float, float]:
     """Pairs with R < 2a per particle in the shell frames (schemes soft, none), with its error."""
-    frame = shell_contacts(s.shell_frames, s.L, 2.0)[0]
-    overlaps = np.bincount(frame, minlength=len(s.shell_frames))
+    frame = shell_contacts(s.frames(s.shell_indices), s.L, 2.0)[0]
+    overlaps = np.bincount(frame, minlength=len(s.shell_indices))
     return 2.0 * overlaps.mean() / s.N, 2.0 * overlaps.std() / s.N / np.sqrt(len(overlaps))
 
 
@@ -500,12 +527,13 @@ OVERLAPS = Analysis(
 
 def _snapshot(s: Steady) -> dict:
     """The last frame, for figures made without the trajectory."""
-    t = s.traj
+    last = len(s.traj.step) - 1
+    t = s.traj.read(last)
     return {
         "positions": (wrap(t.positions[-1], s.L) - 0.5 * s.L).astype(np.float32),
         "speed": np.linalg.norm(t.velocities[-1], axis=1).astype(np.float32),
         "time": float(t.time[-1]),
-        "frame": len(t.time) - 1,
+        "frame": last,
         "box_length": s.L,
     }
 

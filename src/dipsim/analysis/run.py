@@ -1,13 +1,11 @@
 """Analyses of a finished run directory -> analysis/summary.json, curves.npz and figures.
 
-Reads RUN_DIR/trajectory.gsd (and, from the checkpoint, whether the run finished and the
-configuration it ran, with the longer t_total of an extended run, which config.toml must agree
-with; nothing is rerun). Every number
-is deterministic (the random occupancy cells come from a fixed seed), so analysing again gives
-the same summary. Nothing is written unless every analysis succeeded;
-files are replaced atomically, ``curves.npz`` last (the sweep takes a ``curves.npz`` newer than
-the trajectory to mean "analysed").
-"""
+Reads RUN_DIR/trajectory.gsd a chunk of frames at a time (and, from the checkpoint, whether the run
+finished and the configuration it ran, with the longer t_total of an extended run, which config.toml
+must agree with; nothing is rerun). Every number is deterministic (the random occupancy cells come
+from a fixed seed), so analysing again gives the same summary. Nothing is written unless every
+analysis succeeded; files are replaced atomically, ``curves.npz`` last (the sweep takes a
+``curves.npz`` newer than the trajectory to mean "analysed")."""
 
 from __future__ import annotations
 
@@ -33,23 +31,28 @@ from dipsim.layout import (
     atomic_write,
     replacing,
 )
-from dipsim.records import Trajectory
 from dipsim.rundir import ran_config, read_checkpoint
 from dipsim.schema import CURVES_VERSION, SUMMARY_VERSION, VERSION_KEY
-from dipsim.trajectory import check_trajectory, frame_count, read_trajectory
+from dipsim.trajectory import TrajectoryReader, check_trajectory, frame_count
 
 
-def load(run_dir) -> Trajectory:
-    """The run's trajectory; InputError for a missing or unreadable run."""
+def load(run_dir) -> TrajectoryReader:
+    """The run's trajectory open for reading, its per-frame records read; InputError for a
+    missing or unreadable run."""
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise InputError(f"RUN_DIR = {run_dir}: not a directory")
     path = run_dir / TRAJECTORY
     if not path.is_file():
         raise InputError(f"RUN_DIR = {run_dir}: has no {TRAJECTORY}")
+    reader = None
     try:
-        return read_trajectory(path)
+        reader = TrajectoryReader(path)
+        reader.step  # noqa: B018 (reads every frame's records now)
+        return reader
     except (OSError, RuntimeError, KeyError, IndexError, ValueError) as err:
+        if reader is not None:
+            reader.close()
         raise InputError(f"{path}: cannot be read ({err})") from err
 
 
@@ -107,7 +110,8 @@ def run_analysis(run_dir, params: AnalysisParameters | None = None, figures: boo
     (`dipsim.schema`).
     """
     config = ran_config(run_dir)  # first: a run directory whose files disagree is refused
-    summary, results = summarize(load(run_dir), params)
+    with load(run_dir) as traj:
+        summary, results = summarize(traj, params)
     if config is not None:  # differs from provenance.run.config if extended
         summary["provenance"]["run_config"] = config.to_dict()
     summary["run_finished"] = finished = run_finished(run_dir)

@@ -11,6 +11,7 @@ from dipsim.analysis.registry import ANALYSES, Steady, collect
 from dipsim.errors import InputError
 from dipsim.provenance import metadata
 from dipsim.records import Trajectory
+from dipsim.trajectory import TrajectoryReader
 
 MIN_STEADY_FRAMES = 16
 
@@ -54,7 +55,7 @@ class AnalysisParameters:
             )
 
 
-def steady_state(traj: Trajectory, params: AnalysisParameters) -> Steady:
+def steady_state(traj: Trajectory | TrajectoryReader, params: AnalysisParameters) -> Steady:
     """The frames after t_discard (at least MIN_STEADY_FRAMES) and their steps, which the
     per-step records must cover without a gap."""
     t_discard = traj.t_discard if params.t_discard is None else float(params.t_discard)
@@ -70,8 +71,9 @@ def steady_state(traj: Trajectory, params: AnalysisParameters) -> Steady:
     return Steady(traj, params, t_discard, start, dt_frame, first_step, last_step)
 
 
-def summarize(traj: Trajectory, params: AnalysisParameters | None = None):
-    """Run every analysis of the registry on ``traj``; returns (summary dict, {name: result})."""
+def summarize(traj: Trajectory | TrajectoryReader, params: AnalysisParameters | None = None):
+    """Run every analysis of the registry on ``traj`` (whole, or a reader of its file);
+    returns (summary dict, {name: result})."""
     params = params or AnalysisParameters()
     s = steady_state(traj, params)
     results = {a.name: a.compute(s) for a in ANALYSES}
