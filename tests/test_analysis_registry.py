@@ -74,7 +74,8 @@ def test_names_and_figures_are_distinct():
     assert len(set(images)) == len(images)
 
 
-# Round-off: the MSD's sums over particle columns are grouped by the chunk size (~1e-16 each)
+# Round-off: the MSD's sums over particle columns are grouped by the budget (1e-16 each; the
+# fitted exponents amplify it to ~1e-14)
 RELATIVE = 1e-12
 
 
@@ -120,7 +121,10 @@ def test_a_tiny_memory_budget_gives_the_numbers_of_a_huge_one(real_run, monkeypa
     assert_close(tiny, huge)
     assert set(tiny_curves) == set(huge_curves)
     for key, value in tiny_curves.items():
-        np.testing.assert_allclose(value, huge_curves[key], rtol=RELATIVE, err_msg=key)
+        scale = np.abs(huge_curves[key]).max(initial=0.0)  # MSD(0) is round-off about 0
+        np.testing.assert_allclose(
+            value, huge_curves[key], rtol=RELATIVE, atol=RELATIVE * scale, err_msg=key
+        )
 
     traj = read_trajectory(real_run / "trajectory.gsd")
     first, last = (int(traj.step[k]) for k in (np.searchsorted(traj.time, 0.6 - 1e-9), -1))

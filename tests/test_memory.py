@@ -27,7 +27,8 @@ def config(n, phi=0.3, t_total=0.2, every=5):
     [
         (config(20_000_000), 23.6e9),  # the run the kernel killed at 23.6 GB
         (config(1_000_000_000), 1e12),  # an ArrayMemoryError traceback before
-        (config(20_000, t_total=1e5, every=1), 64e9),  # fits to run; its analysis does not
+        # fits to run; its analysis does not (the look-back of 4000 frames and 10^7 steps' counts)
+        (config(20_000, t_total=1e5, every=1), 3e9),
     ],
 )
 def test_a_run_that_cannot_fit_is_one_line_and_writes_nothing(
@@ -77,7 +78,7 @@ base = peak()
 execute_config(parse_config(raw), tmp / "run", quiet=True)
 print(peak() - base, run_bytes(parse_config(raw)) - run_bytes(parse_config(warm)))
 """
-ANALYSIS = """
+WRITE = """
 from dipsim.analysis.run import run_analysis
 from dipsim.analysis.synthetic import ou_frames
 from dipsim.trajectory import TrajectoryWriter
@@ -96,8 +97,13 @@ run_analysis(tmp / "warm", figures=False)
 write(tmp / "big", parse_config(raw))
 base = peak()
 run_analysis(tmp / "big", figures=False)
+"""
+ANALYSIS = (
+    WRITE
+    + """
 print(peak() - base, analysis_bytes(parse_config(raw)))
 """
+)
 
 
 @pytest.mark.parametrize(
@@ -127,3 +133,43 @@ def test_the_estimate_bounds_the_measured_peak_within_a_factor(body, raw, tmp_pa
     )
     used, estimate = map(float, out.stdout.split()[-2:])
     assert LOW * used <= estimate <= HIGH * used, (used, estimate)
+
+
+# 2 x 10^3 frames more of 1000 spheres: the positions and velocities alone would be 96 MB; the
+# streamed analysis's peak may differ by allocator noise and the 10^4 more steps' contact counts
+# (~1 MB): 20 MB of margin.
+MORE_FRAMES_MARGIN = 20e6
+CHUNKED = (
+    """
+import dipsim.analysis.frames
+dipsim.analysis.frames.CHUNK_BYTES = 16 * 2**20  # chunks of 349 frames: both runs take several
+"""
+    + WRITE
+    + """
+print(peak() - base)
+"""
+)
+
+
+def test_the_analysis_peak_does_not_grow_with_the_frames(tmp_path):
+    """Peak RSS growth of `dipsim analyze` (run_analysis, after a warm-up) of a synthetic run of
+    1000 spheres, 2000 and 4000 frames (a/U0 0.05 apart: a look-back of 800 frames), is flat."""
+    import json
+
+    script = textwrap.dedent(MEASURE).replace("{body}", textwrap.dedent(CHUNKED))
+    used = []
+    for t_total in (100.0, 200.0):
+        raw = {
+            **config(1000, phi=0.1, t_total=t_total, every=5),
+            "run": {"dt": 0.01, "t_total": t_total, "t_discard": 2.0},
+        }
+        (tmp_path / str(t_total)).mkdir()
+        out = subprocess.run(
+            [sys.executable, "-c", script, str(tmp_path / str(t_total)), json.dumps(raw)],
+            capture_output=True,
+            text=True,
+            timeout=600,
+            check=True,
+        )
+        used.append(float(out.stdout.split()[-1]))
+    assert used[1] - used[0] < MORE_FRAMES_MARGIN, used

@@ -9,6 +9,7 @@ measured peak resident sizes (tests/test_memory.py holds the estimate of a real 
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -29,10 +30,16 @@ PAIR_BYTES = 250
 # spheropack's Lubachevsky-Stillinger packing: ~210 B per a^3 of box (measured: 0.18 GB for
 # 20000 spheres at phi = 0.1, 0.057 GB at phi = 0.3, the same per box volume).
 PACKING_BYTES_PER_VOLUME = 210
-# Analysis: read_trajectory holds positions and velocities of every frame in float64 (48 B per
-# sphere and frame), the analyses their working copies on top: 100 B measured in all (0.20 GB
-# for 2000 spheres x 1000 frames), 20 % added.
-ANALYSIS_BYTES_PER_SPHERE_FRAME = 120
+# Analysis (`dipsim analyze`): never every frame (analysis.registry). Its peak is the largest of
+# its phases: the stream (a chunk of positions and velocities, frames.BYTES_PER_SPHERE_FRAME,
+# and the approach angles' look-back of positions, twice while a chunk joins it), the subsampled
+# frames with the shell pairs kept beside them, the MSD's FFT batch (frames.CHUNK_BYTES); the
+# per-step contact counts of every definition (23 int32 series) stay throughout.
+POSITION_BYTES = 24  # a sphere's position in one frame, float64
+STEP_BYTES = 4 * 23
+# a shell pair's frame, Theta and R (24 B), twice while the frames' pairs are joined; pairs per
+# sphere and frame as in an ideal gas, phi R_shell^3 / 2 (2.3 measured at phi = 0.5, 2.2 so)
+SHELL_PAIR_BYTES = 48
 
 
 def mesh_bytes(grid: int, window_width: int) -> int:
@@ -58,10 +65,24 @@ def run_bytes(config: RunConfig) -> int:
 
 
 def analysis_bytes(config: RunConfig) -> int:
-    """Arrays of the run's analysis (`dipsim analyze`: every frame in memory). The one place
-    to change when the analyses stream their frames."""
+    """Arrays of the run's analysis (`dipsim analyze` with its default parameters): bounded in
+    the number of frames but for the per-step contact counts (see the constants)."""
+    # here, not above: dipsim.analysis imports rundir, which imports this module
+    from dipsim.analysis.frames import BYTES_PER_SPHERE_FRAME, CHUNK_BYTES, chunk_frames
+    from dipsim.analysis.summary import AnalysisParameters
+
+    p, N = AnalysisParameters(), config.system.n_particles
     frames = config.run.n_steps // config.output.every + 1
-    return ANALYSIS_BYTES_PER_SPHERE_FRAME * config.system.n_particles * frames
+    chunk = min(chunk_frames(N), frames)
+    dt_frame = config.output.every * config.run.dt
+    look_back = min(math.ceil(p.contact_approach_max_time / dt_frame), frames)
+    stream = N * (BYTES_PER_SPHERE_FRAME * chunk + POSITION_BYTES * (2 * look_back + chunk))
+    sampled = min(frames, max(p.min_separation_max_frames, p.contact_shell_max_frames))
+    shell = min(frames, p.contact_shell_max_frames)
+    r_shell = config.physics.contact_distance + p.contact_shell_delta
+    pairs = 0.5 * config.system.volume_fraction * r_shell**3 * N * shell
+    structure = POSITION_BYTES * N * sampled + SHELL_PAIR_BYTES * pairs
+    return int(max(stream, structure, CHUNK_BYTES) + STEP_BYTES * config.run.n_steps)
 
 
 def available_bytes() -> int:

@@ -195,10 +195,11 @@ def attractive_per_step(log: ContactLog, a: int, b: int, k: int) -> np.ndarray:
 
 
 def shell_contacts(positions, box_length: float, r_shell: float):
-    """(frame index, Theta, R) of every pair closer than r_shell in each frame (F, N, 3)."""
+    """(frame index, Theta, R) of every pair closer than r_shell in each frame of positions
+    (F, N, 3), or of an iterable of (N, 3) frames (read one at a time)."""
     frames, angles, separations = [], [], []
-    for k, x in enumerate(np.asarray(positions, np.float64)):
-        _, _, dx = neighbor_pairs(x, box_length, r_shell)
+    for k, x in enumerate(positions):
+        _, _, dx = neighbor_pairs(np.asarray(x, np.float64), box_length, r_shell)
         r = np.sqrt(np.einsum("kd,kd->k", dx, dx))
         angles.append(np.arccos(np.minimum(np.abs(dx[:, 2]) / r, 1.0)))
         frames.append(np.full(len(r), k, np.int64))

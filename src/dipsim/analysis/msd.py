@@ -7,7 +7,9 @@ Calandrini et al., Collection SFN 12, 201 (2011)): for a series r(t), t = 0..T-1
     S2(m) = 1/(T - m) sum_t r(t) r(t+m)           (autocorrelation, by zero-padded FFT)
     S1(m) = 1/(T - m) sum_{t=0}^{T-1-m} [r(t)^2 + r(t+m)^2]   (cumulative sums),
 
-averaged over particles, O(N T log T).
+averaged over particles, O(N T log T). The columns come in batches of ``fft_columns(T)``
+(within frames.CHUNK_BYTES); ``compute_columns`` takes them from anywhere, e.g. a scratch file
+(:class:`~dipsim.analysis.columns.ColumnFile`) when the positions of a run do not fit in memory.
 
 Diffusive window (unless given): the local slope alpha = d ln MSD / d ln t is taken between
 successive lags of a log-spaced grid (6 per decade). The window ends at the largest lag used,
@@ -36,29 +38,51 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Callable, Iterable, Iterator
 
 import numpy as np
 import scipy.fft
 from scipy.signal import fftconvolve
 
+from dipsim.analysis import frames
 from dipsim.analysis.base import Analysis
 from dipsim.analysis.blocking import BlockAverage
 from dipsim.errors import InputError
 
-_CHUNK = 256  # particles per FFT batch (memory)
 _GRID_PER_DECADE = 6
+# Working bytes of an FFT batch per value of its (T, n) block: the block and its centred copy,
+# the zero-padded (2T) spectrum and its power, the 2T-long correlation (measured peak ~100 B)
+FFT_BYTES_PER_VALUE = 128
+
+
+def fft_columns(n_frames: int) -> int:
+    """Columns of ``n_frames`` values an FFT batch takes within CHUNK_BYTES."""
+    return max(1, int(frames.CHUNK_BYTES // (FFT_BYTES_PER_VALUE * max(n_frames, 1))))
+
+
+def column_batches(r) -> Iterator[np.ndarray]:
+    """The columns of r (T, N) in batches of fft_columns(T)."""
+    r = np.asarray(r, dtype=np.float64)
+    width = fft_columns(r.shape[0])
+    for c in range(0, r.shape[1], width):
+        yield r[:, c : c + width]
 
 
 def msd_fft(r) -> np.ndarray:
     """MSD(m), m = 0..T-1, of series r (T, N) averaged over the N columns, all origins."""
     r = np.asarray(r, dtype=np.float64)
-    T = r.shape[0]
+    return msd_of_columns(column_batches(r), r.shape[0])
+
+
+def msd_of_columns(batches, T: int) -> np.ndarray:
+    """:func:`msd_fft` of the columns of ``batches``, (T, n) arrays."""
     nfft = scipy.fft.next_fast_len(2 * T, real=True)
     count = T - np.arange(T)
     s2 = np.zeros(T)
     sq = np.zeros(T)
-    for c in range(0, r.shape[1], _CHUNK):
-        block = r[:, c : c + _CHUNK]
+    n = 0
+    for block in batches:
+        n += block.shape[1]
         block = block - block.mean(axis=0)
         f = scipy.fft.rfft(block, n=nfft, axis=0)
         s2 += scipy.fft.irfft(f.real**2 + f.imag**2, n=nfft, axis=0)[:T].sum(axis=1)
@@ -66,7 +90,7 @@ def msd_fft(r) -> np.ndarray:
     csum = np.concatenate([[0.0], np.cumsum(sq)])
     # sum_{t=0}^{T-1-m} sq(t) + sum_{t=m}^{T-1} sq(t)
     s1 = csum[T - np.arange(T)] + (csum[T] - csum[np.arange(T)])
-    return (s1 - 2.0 * s2) / (count * r.shape[1])
+    return (s1 - 2.0 * s2) / (count * n)
 
 
 def per_origin_slope(r, weights) -> np.ndarray:
@@ -75,19 +99,25 @@ def per_origin_slope(r, weights) -> np.ndarray:
     ``weights`` (K,) must sum to zero; r is (T, N).
     """
     r = np.asarray(r, dtype=np.float64)
+    return per_origin_slope_of_columns(column_batches(r), weights, r.shape[0])
+
+
+def per_origin_slope_of_columns(batches, weights, T: int) -> np.ndarray:
+    """:func:`per_origin_slope` of the columns of ``batches``, (T, n) arrays."""
     w = np.asarray(weights, dtype=np.float64)
     K = w.size
     h = w[::-1]
-    mean_sq = np.zeros(r.shape[0])
-    cross = np.zeros(r.shape[0] - K + 1)
-    for c in range(0, r.shape[1], _CHUNK):
-        block = r[:, c : c + _CHUNK]
+    mean_sq = np.zeros(T)
+    cross = np.zeros(T - K + 1)
+    n = 0
+    for block in batches:
+        n += block.shape[1]
         block = block - block.mean(axis=0)
         mean_sq += np.einsum("tn,tn->t", block, block)
         corr = fftconvolve(block, h[:, None], mode="valid", axes=0)  # sum_k w_k r(t0 + k)
         cross += np.einsum("tn,tn->t", block[: cross.size], corr)
     lead = fftconvolve(mean_sq, h, mode="valid")
-    return (lead - 2.0 * cross) / r.shape[1]
+    return (lead - 2.0 * cross) / n
 
 
 def local_slopes(lag_time, msd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -137,10 +167,21 @@ class MeanSquaredDisplacement(Analysis):
         x = np.asarray(positions, dtype=np.float64)
         if x.ndim != 3 or x.shape[2] != 3 or x.shape[0] < 8:
             raise InputError(f"positions of shape {x.shape}: need (T >= 8, N, 3)")
-        T = x.shape[0]
+        return self.compute_columns(
+            lambda axis: column_batches(x[:, :, axis]), x.shape[0], frame_interval
+        )
+
+    def compute_columns(
+        self, columns: Callable[[int], Iterable[np.ndarray]], n_frames: int, frame_interval: float
+    ) -> MeanSquaredDisplacement:
+        """``columns(axis)``: the particles' unwrapped positions along axis 0, 1, 2 in batches
+        of columns, (n_frames, n) arrays (read twice: the MSD, then the per-origin slopes)."""
+        T = int(n_frames)
+        if T < 8:
+            raise InputError(f"{T} frames: need at least 8")
         dt = float(frame_interval)
         self.lag_time = dt * np.arange(T)
-        self.msd = np.stack([msd_fft(x[:, :, a]) for a in range(3)], axis=1)
+        self.msd = np.stack([msd_of_columns(columns(a), T) for a in range(3)], axis=1)
         grid, grid_time, slopes = local_slopes(self.lag_time, self.msd)
         self.slope_lag_time, self.local_slope = grid_time, slopes
         k_end = max(2, int(self.max_lag_fraction * (T - 1)))
@@ -164,7 +205,7 @@ class MeanSquaredDisplacement(Analysis):
             self.exponent = np.array(
                 [np.polyfit(np.log(tau), np.log(self.msd[lags, a]), 1)[0] for a in range(3)]
             )
-        series = np.stack([per_origin_slope(x[:, :, a], w) for a in range(3)], axis=1)
+        series = np.stack([per_origin_slope_of_columns(columns(a), w, T) for a in range(3)], axis=1)
         self.blocks = [
             copy.copy(self.blocking).compute(s / 2.0)
             for s in (*series.T, 0.5 * (series[:, 0] + series[:, 1]))

@@ -22,10 +22,12 @@ import dataclasses
 import functools
 import math
 from collections.abc import Callable
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from dipsim.analysis.columns import ColumnFile
 from dipsim.analysis.contacts import (
     DEFINITIONS,
     LOG_DEFINITIONS,
@@ -38,7 +40,7 @@ from dipsim.analysis.contacts import (
 )
 from dipsim.analysis.frames import chunk_frames, subsample
 from dipsim.analysis.min_separation import MinimumSeparation
-from dipsim.analysis.msd import MeanSquaredDisplacement
+from dipsim.analysis.msd import MeanSquaredDisplacement, fft_columns
 from dipsim.analysis.occupancy import REPORTED_MEAN_COUNTS, Occupancy, default_mean_counts
 from dipsim.analysis.pair_distribution import PairDistribution
 from dipsim.analysis.velocity import VelocityStatistics, frame_moments
@@ -95,11 +97,22 @@ class Steady:
         for a in range(self.start if first is None else first, n, size):
             yield self.traj.read(a, min(a + size, n))
 
+    @property
+    def scratch_dir(self) -> Path | None:
+        """Where the MSD's scratch file goes: beside the run's trajectory, else TMPDIR."""
+        path = getattr(self.traj, "path", None)
+        return None if path is None else Path(path).parent
+
+    def each_frame(self, indices):
+        """Positions (N, 3) of the steady-state frames ``indices``, one at a time."""
+        for k in indices:
+            yield self.traj.read(self.start + k, self.start + k + 1).positions[0]
+
     def frames(self, indices) -> np.ndarray:
         """Positions of the steady-state frames ``indices`` (subsampled: a bounded number)."""
         x = np.empty((len(indices), self.N, 3))
-        for row, k in enumerate(indices):
-            x[row] = self.traj.read(self.start + k, self.start + k + 1).positions[0]
+        for row, frame in enumerate(self.each_frame(indices)):
+            x[row] = frame
         return x
 
     @functools.cached_property
@@ -123,7 +136,7 @@ class Steady:
     @functools.cached_property
     def shell(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(frame, Theta, R) of the pairs closer than the shell distance in the shell frames."""
-        return shell_contacts(self.frames(self.shell_indices), self.L, self.shell_distance)
+        return shell_contacts(self.each_frame(self.shell_indices), self.L, self.shell_distance)
 
     @property
     def approach_frames(self) -> int:
@@ -193,15 +206,14 @@ def _entry(value, error, units: str, **flags) -> dict:
 
 
 def _msd(s: Steady) -> MeanSquaredDisplacement:
+    """Over every steady frame: the positions turned particle-major on a scratch file, then
+    the FFT a batch of particle columns at a time."""
     p = s.params
-    x = np.empty((s.F, s.N, 3))
-    row = 0
-    for chunk in s.chunks():
-        x[row : row + len(chunk.step)] = chunk.positions
-        row += len(chunk.step)
-    return MeanSquaredDisplacement(
-        p.msd_window, p.msd_slope_tolerance, p.msd_max_lag_fraction
-    ).compute(x, s.dt_frame)
+    msd = MeanSquaredDisplacement(p.msd_window, p.msd_slope_tolerance, p.msd_max_lag_fraction)
+    with ColumnFile(s.F, s.N, fft_columns(s.F), s.scratch_dir) as columns:
+        for chunk in s.chunks():
+            columns.append(chunk.positions)
+        return msd.compute_columns(columns.blocks, s.F, s.dt_frame)
 
 
 def _msd_summary(msd: MeanSquaredDisplacement) -> dict:
@@ -513,7 +525,7 @@ MIN_SEPARATION = Analysis(
 
 def _overlaps(s: Steady) -> tuple[float, float]:
     """Pairs with R < 2a per particle in the shell frames (schemes soft, none), with its error."""
-    frame = shell_contacts(s.frames(s.shell_indices), s.L, 2.0)[0]
+    frame = shell_contacts(s.each_frame(s.shell_indices), s.L, 2.0)[0]
     overlaps = np.bincount(frame, minlength=len(s.shell_indices))
     return 2.0 * overlaps.mean() / s.N, 2.0 * overlaps.std() / s.N / np.sqrt(len(overlaps))
 
