@@ -1,9 +1,11 @@
 """Benchmark of `dipsim analyze` on a synthetic run of the size named in the task.
 
 Default: N = 1000 particles, 10^5 steps written every 10 steps (10^4 frames), box at phi = 0.3,
-OU velocities and `--contacts` contact records per step. Prints the time of each stage
-(median of ``--repeat`` runs) and of the whole command (one run), plus the FFT MSD against the
-O(T^2) direct MSD on a smaller series, measured in the same run.
+OU velocities and `--contacts` contact records per step. Prints the time of each analysis of
+the registry on the file read a chunk at a time (median of ``--repeat`` runs, each from a fresh
+steady state, so the passes several analyses share are counted in each), and the time and peak
+RSS of the whole command (one run, in a child process), plus the FFT MSD against the O(T^2)
+direct MSD on a smaller series, measured in the same run.
 
     .venv/bin/python benchmarks/analyze.py [--particles 1000] [--frames 10000] [--repeat 3]
 """
@@ -11,24 +13,23 @@ O(T^2) direct MSD on a smaller series, measured in the same run.
 from __future__ import annotations
 
 import argparse
+import resource
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from dipsim.analysis.contacts import ContactStatistics
-from dipsim.analysis.frames import subsample
-from dipsim.analysis.min_separation import MinimumSeparation
-from dipsim.analysis.msd import MeanSquaredDisplacement, msd_fft
-from dipsim.analysis.occupancy import Occupancy
-from dipsim.analysis.pair_distribution import PairDistribution
-from dipsim.analysis.run import run_analysis
-from dipsim.analysis.summary import AnalysisParameters
+from dipsim.analysis.msd import msd_fft
+from dipsim.analysis.registry import ANALYSES
+from dipsim.analysis.summary import AnalysisParameters, steady_state
 from dipsim.analysis.synthetic import ou_frames
-from dipsim.analysis.velocity import VelocityStatistics
-from dipsim.trajectory import TrajectoryWriter, read_trajectory
+from dipsim.trajectory import TrajectoryReader, TrajectoryWriter
+
+COMMAND = "import sys; from dipsim.cli import main; sys.exit(main(sys.argv[1:]))"
 
 
 def _time(fn, repeat):
@@ -70,53 +71,26 @@ def main():
         )
 
         rows = []
-        t = time.perf_counter()
-        traj = read_trajectory(run_dir / "trajectory.gsd")
-        rows.append(("read_trajectory", time.perf_counter() - t))
-        start = int(np.searchsorted(traj.time, traj.t_discard - 1e-9))
-        x = traj.positions[start:]
-        F, L, N = x.shape[0], traj.box_length, traj.n_particles
-        h = float(traj.time[1] - traj.time[0])
         r = args.repeat
-        stages = [
-            ("MSD + diffusivities", lambda: MeanSquaredDisplacement().compute(x, h)),
-            ("velocity statistics", lambda: VelocityStatistics().compute(traj.velocities[start:])),
-            (
-                "contacts",
-                lambda: ContactStatistics().compute(
-                    traj.contacts, int(traj.step[start]), int(traj.step[-1]), N
-                ),
-            ),
-            (
-                f"p(r, z), {min(F, p.pair_max_frames)} frames",
-                lambda: PairDistribution(min(5.0, L / 2)).compute(
-                    x[subsample(F, p.pair_max_frames)], L
-                ),
-            ),
-            (
-                f"occupancy, {min(F, p.occupancy_max_frames)} frames",
-                lambda: Occupancy().compute(x[subsample(F, p.occupancy_max_frames)], L),
-            ),
-            (
-                f"min separation, {min(F, p.min_separation_max_frames)} frames",
-                lambda: MinimumSeparation().compute(
-                    x[subsample(F, p.min_separation_max_frames)], L
-                ),
-            ),
-        ]
-        for name, fn in stages:
-            rows.append((name, _time(fn, r)))
+        with TrajectoryReader(run_dir / "trajectory.gsd") as traj:
+            steady = steady_state(traj, p)
+            for analysis in ANALYSES:
+                fn = lambda a=analysis: a.compute(steady_state(traj, p))  # noqa: E731
+                rows.append((analysis.name, _time(fn, r)))
         t = time.perf_counter()
-        run_analysis(run_dir)
+        command = [sys.executable, "-c", COMMAND, "analyze", str(run_dir)]
+        subprocess.run(command, check=True, capture_output=True)
         rows.append(("dipsim analyze (whole command, 1 run)", time.perf_counter() - t))
+        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
 
         print(
-            f"\nN = {N}, {traj.positions.shape[0]} frames ({F} after t_discard), "
-            f"{len(traj.contacts)} contact records; medians of {r}"
+            f"\nN = {steady.N}, {len(traj.step)} frames ({steady.F} after t_discard), "
+            f"{steady.last_step - steady.first_step} steady steps; medians of {r}"
         )
         print(f"{'stage':48s} {'time [s]':>10s}")
         for name, sec in rows:
             print(f"{name:48s} {sec:10.2f}")
+        print(f"peak RSS of dipsim analyze: {peak / 2**30:.2f} GiB")
 
     # FFT MSD against the direct O(T^2) sum on a smaller series, same run
     rng = np.random.default_rng(0)
