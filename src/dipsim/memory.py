@@ -32,11 +32,18 @@ PAIR_BYTES = 250
 PACKING_BYTES_PER_VOLUME = 210
 # Analysis (`dipsim analyze`): never every frame (analysis.registry). Its peak is the largest of
 # its phases: the stream (a chunk of positions and velocities, frames.BYTES_PER_SPHERE_FRAME,
-# and the approach angles' look-back of positions, twice while a chunk joins it), the subsampled
-# frames with the shell pairs kept beside them, the MSD's FFT batch (frames.CHUNK_BYTES); the
-# per-step contact counts of every definition (23 int32 series) stay throughout.
+# the contacts of its steps, and the approach angles' look-back of positions, twice while a
+# chunk joins it), the subsampled frames with the shell pairs kept beside them, the MSD's FFT
+# batch (frames.CHUNK_BYTES); the per-step contact counts of every definition (23 int32 series)
+# stay throughout.
 POSITION_BYTES = 24  # a sphere's position in one frame, float64
 STEP_BYTES = 4 * 23
+# The contacts of a chunk: per contact and step its angle class (1 B) and the onsets' share
+# (~1 % of them, ~150 B each with their approach and sign), and the per-step class counts'
+# working arrays (16 B per record, at most contacts.CHUNK_RECORDS at a time); contacts per
+# sphere and step 3 (phi / 0.59)^2.5, above those measured (0.0008, 0.3, 1.95, 2.6 at phi =
+# 0.1, 0.3, 0.5, 0.59)
+CONTACT_RECORD_BYTES = 2.5
 # a shell pair's frame, Theta and R (24 B), twice while the frames' pairs are joined; pairs per
 # sphere and frame as in an ideal gas, phi R_shell^3 / 2 (2.3 measured at phi = 0.5, 2.2 so)
 SHELL_PAIR_BYTES = 48
@@ -68,6 +75,7 @@ def analysis_bytes(config: RunConfig) -> int:
     """Arrays of the run's analysis (`dipsim analyze` with its default parameters): bounded in
     the number of frames but for the per-step contact counts (see the constants)."""
     # here, not above: dipsim.analysis imports rundir, which imports this module
+    from dipsim.analysis.contacts import CHUNK_RECORDS
     from dipsim.analysis.frames import BYTES_PER_SPHERE_FRAME, CHUNK_BYTES, chunk_frames
     from dipsim.analysis.summary import AnalysisParameters
 
@@ -76,7 +84,10 @@ def analysis_bytes(config: RunConfig) -> int:
     chunk = min(chunk_frames(N), frames)
     dt_frame = config.output.every * config.run.dt
     look_back = min(math.ceil(p.contact_approach_max_time / dt_frame), frames)
-    stream = N * (BYTES_PER_SPHERE_FRAME * chunk + POSITION_BYTES * (2 * look_back + chunk))
+    joined = chunk if frames > chunk else 0  # a chunk joins the look-back's frames
+    stream = N * (BYTES_PER_SPHERE_FRAME * chunk + POSITION_BYTES * (2 * look_back + joined))
+    records = 3.0 * (config.system.volume_fraction / 0.59) ** 2.5 * N * chunk * config.output.every
+    stream += CONTACT_RECORD_BYTES * records + 16 * min(records, CHUNK_RECORDS)
     sampled = min(frames, max(p.min_separation_max_frames, p.contact_shell_max_frames))
     shell = min(frames, p.contact_shell_max_frames)
     r_shell = config.physics.contact_distance + p.contact_shell_delta

@@ -44,6 +44,7 @@ from dipsim.analysis.msd import MeanSquaredDisplacement, fft_columns
 from dipsim.analysis.occupancy import REPORTED_MEAN_COUNTS, Occupancy, default_mean_counts
 from dipsim.analysis.pair_distribution import PairDistribution
 from dipsim.analysis.velocity import VelocityStatistics, frame_moments
+from dipsim.cell_list import neighbor_pairs
 from dipsim.config import PhysicsConfig
 from dipsim.periodic_box import wrap
 
@@ -525,8 +526,9 @@ MIN_SEPARATION = Analysis(
 
 def _overlaps(s: Steady) -> tuple[float, float]:
     """Pairs with R < 2a per particle in the shell frames (schemes soft, none), with its error."""
-    frame = shell_contacts(s.each_frame(s.shell_indices), s.L, 2.0)[0]
-    overlaps = np.bincount(frame, minlength=len(s.shell_indices))
+    # counted frame by frame: the pairs themselves are not needed
+    frames = s.each_frame(s.shell_indices)
+    overlaps = np.array([len(neighbor_pairs(x, s.L, 2.0)[0]) for x in frames], np.int64)
     return 2.0 * overlaps.mean() / s.N, 2.0 * overlaps.std() / s.N / np.sqrt(len(overlaps))
 
 
