@@ -57,14 +57,18 @@ def test_the_analysis_estimate_is_the_one_that_can_decide(monkeypatch):
 # room for the allocator's spread between runs).
 LOW, HIGH = 0.8, 2.0
 MEASURE = """
-import json, resource, sys
+import json, sys
 from pathlib import Path
 from dipsim.config import parse_config
 from dipsim.memory import analysis_bytes, run_bytes
 from dipsim.rundir import execute_config
 
 def peak():
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    # VmHWM, not ru_maxrss: that keeps, across exec, the resident size of the process forked
+    # (a pytest process of the whole suite, larger than anything measured here)
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) * 1024
 
 tmp, raw = Path(sys.argv[1]), json.loads(sys.argv[2])
 small = {**raw, "system": {**raw["system"], "n_particles": 100}}
@@ -172,4 +176,5 @@ def test_the_analysis_peak_does_not_grow_with_the_frames(tmp_path):
             check=True,
         )
         used.append(float(out.stdout.split()[-1]))
+    assert used[0] > 20e6, used  # the analysis was measured (its chunks at least)
     assert used[1] - used[0] < MORE_FRAMES_MARGIN, used

@@ -66,9 +66,15 @@ def is_attractive(theta, theta_c: float = THETA_C) -> np.ndarray:
 def is_attractive_by_sign(R, theta, mechanism: str) -> np.ndarray:
     """True where the isolated pair at (R, theta) approaches: U_r(R, theta) < 0 from the exact
     pair table. Overlapping pairs (R < 2, schemes soft and none) take the table's end, as the
-    engine's near field does."""
-    R = np.maximum(np.asarray(R, np.float64), R_MIN)
-    return radial_velocity(R, theta, mechanism) < 0.0
+    engine's near field does. CHUNK_RECORDS pairs at a time: the table's working arrays for
+    every shell pair of a large run would be several GB."""
+    R, theta = np.broadcast_arrays(np.maximum(np.asarray(R, np.float64), R_MIN), theta)
+    shape, R, theta = R.shape, R.ravel(), theta.ravel()
+    out = np.empty(R.size, bool)
+    for a in range(0, R.size, CHUNK_RECORDS):
+        b = a + CHUNK_RECORDS
+        out[a:b] = radial_velocity(R[a:b], theta[a:b], mechanism) < 0.0
+    return out.reshape(shape)
 
 
 DEFINITIONS = ("per_step", "onset", "shell", "approach")
