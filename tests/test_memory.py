@@ -27,7 +27,8 @@ def config(n, phi=0.3, t_total=0.2, every=5):
     [
         (config(20_000_000), 23.6e9),  # the run the kernel killed at 23.6 GB
         (config(1_000_000_000), 1e12),  # an ArrayMemoryError traceback before
-        (config(20_000, t_total=1e5, every=1), 64e9),  # fits to run; its analysis does not
+        # fits to run; its analysis does not (the look-back of 4000 frames and 10^7 steps' counts)
+        (config(20_000, t_total=1e5, every=1), 3e9),
     ],
 )
 def test_a_run_that_cannot_fit_is_one_line_and_writes_nothing(
@@ -49,13 +50,10 @@ def test_the_analysis_estimate_is_the_one_that_can_decide(monkeypatch):
     check_memory(c)  # fits: no error
 
 
-# Peak RSS of a process that ran the configuration, minus that of a process that ran its
-# baseline (a quarter of the spheres at the same density for the run, so the same kernels; a
-# tiny analysis), each in a fresh interpreter: whatever numba compiles or loads costs both the
-# same, so the difference is the arrays (a high-water mark inside one process would hide a
-# smaller second run behind the first's compilation). Held against the estimate's difference:
+# Measured peak RSS growth over a warmed-up process (the same kernels already compiled and
+# loaded: a run of a quarter of the spheres, a tiny analysis) against the estimate's growth:
 # within [0.8, 2] times what was used (the estimate adds phases that peak one after another:
-# 1.1x here, 1.3-1.6x over a 100-sphere baseline at N = 4000..30000, phi 0.1..0.45; 0.8 leaves
+# 1.1x here, 1.3-1.6x over a 100-sphere warm-up at N = 4000..30000, phi 0.1..0.45; 0.8 leaves
 # room for the allocator's spread between runs).
 LOW, HIGH = 0.8, 2.0
 MEASURE = """
@@ -65,23 +63,26 @@ from dipsim.config import parse_config
 from dipsim.memory import analysis_bytes, run_bytes
 from dipsim.rundir import execute_config
 
-def peak():  # VmHWM: this image's own high-water mark (ru_maxrss keeps the forking pytest's)
+def peak():
+    # VmHWM, not ru_maxrss: that keeps, across exec, the resident size of the process forked
+    # (a pytest process of the whole suite, larger than anything measured here)
     for line in Path("/proc/self/status").read_text().splitlines():
         if line.startswith("VmHWM:"):
             return int(line.split()[1]) * 1024
 
-tmp, raw, which = Path(sys.argv[1]), json.loads(sys.argv[2]), sys.argv[3]
+tmp, raw = Path(sys.argv[1]), json.loads(sys.argv[2])
 small = {**raw, "system": {**raw["system"], "n_particles": 100}}
-# the run's baseline: a quarter of its spheres, the same density, so the same kernels
+# the run's warm-up: a quarter of its spheres, the same density, so the same kernels (cell lists)
 warm = {**raw, "system": {**raw["system"], "n_particles": raw["system"]["n_particles"] // 4}}
 {body}
 """
 RUN = """
-c = parse_config(warm if which == "baseline" else raw)
-execute_config(c, tmp / which, quiet=True)
-print(peak(), run_bytes(c))
+execute_config(parse_config(warm), tmp / "warm", quiet=True)
+base = peak()
+execute_config(parse_config(raw), tmp / "run", quiet=True)
+print(peak() - base, run_bytes(parse_config(raw)) - run_bytes(parse_config(warm)))
 """
-ANALYSIS = """
+WRITE = """
 from dipsim.analysis.run import run_analysis
 from dipsim.analysis.synthetic import ou_frames
 from dipsim.trajectory import TrajectoryWriter
@@ -95,11 +96,18 @@ def write(path, c):
                            sigma=(1.0, 1.0, 0.5), tau=0.2, contact_rate=2.0, seed=2):
             w.append(f)
 
-c = parse_config(small if which == "baseline" else raw)
-write(tmp / which, c)
-run_analysis(tmp / which, figures=False)
-print(peak(), analysis_bytes(c))
+write(tmp / "warm", parse_config(small))
+run_analysis(tmp / "warm", figures=False)
+write(tmp / "big", parse_config(raw))
+base = peak()
+run_analysis(tmp / "big", figures=False)
 """
+ANALYSIS = (
+    WRITE
+    + """
+print(peak() - base, analysis_bytes(parse_config(raw)))
+"""
+)
 
 
 @pytest.mark.parametrize(
@@ -120,19 +128,53 @@ def test_the_estimate_bounds_the_measured_peak_within_a_factor(body, raw, tmp_pa
     import json
 
     script = textwrap.dedent(MEASURE).replace("{body}", textwrap.dedent(body))
+    out = subprocess.run(
+        [sys.executable, "-c", script, str(tmp_path), json.dumps(raw)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
+    )
+    used, estimate = map(float, out.stdout.split()[-2:])
+    assert LOW * used <= estimate <= HIGH * used, (used, estimate)
 
-    def measure(which):
-        (where := tmp_path / f"{which}{len(list(tmp_path.iterdir()))}").mkdir()
+
+# 2 x 10^3 frames more of 1000 spheres: the positions and velocities alone would be 96 MB; the
+# streamed analysis's peak may differ by allocator noise and the 10^4 more steps' contact counts
+# (~1 MB): 20 MB of margin.
+MORE_FRAMES_MARGIN = 20e6
+CHUNKED = (
+    """
+import dipsim.analysis.frames
+dipsim.analysis.frames.CHUNK_BYTES = 16 * 2**20  # chunks of 349 frames: both runs take several
+"""
+    + WRITE
+    + """
+print(peak() - base)
+"""
+)
+
+
+def test_the_analysis_peak_does_not_grow_with_the_frames(tmp_path):
+    """Peak RSS growth of `dipsim analyze` (run_analysis, after a warm-up) of a synthetic run of
+    1000 spheres, 2000 and 4000 frames (a/U0 0.05 apart: a look-back of 800 frames), is flat."""
+    import json
+
+    script = textwrap.dedent(MEASURE).replace("{body}", textwrap.dedent(CHUNKED))
+    used = []
+    for t_total in (100.0, 200.0):
+        raw = {
+            **config(1000, phi=0.1, t_total=t_total, every=5),
+            "run": {"dt": 0.01, "t_total": t_total, "t_discard": 2.0},
+        }
+        (tmp_path / str(t_total)).mkdir()
         out = subprocess.run(
-            [sys.executable, "-c", script, str(where), json.dumps(raw), which],
+            [sys.executable, "-c", script, str(tmp_path / str(t_total)), json.dumps(raw)],
             capture_output=True,
             text=True,
             timeout=600,
             check=True,
         )
-        return map(float, out.stdout.split()[-2:])
-
-    measure("baseline")  # fills numba's cache, if it is cold, so that both read it
-    (base, base_estimate), (peak, estimate) = measure("baseline"), measure("run")
-    used, estimated = peak - base, estimate - base_estimate
-    assert LOW * used <= estimated <= HIGH * used, (used, estimated)
+        used.append(float(out.stdout.split()[-1]))
+    assert used[0] > 20e6, used  # the analysis was measured (its chunks at least)
+    assert used[1] - used[0] < MORE_FRAMES_MARGIN, used
