@@ -36,7 +36,7 @@ def configure(parser):
     parser.add_argument(
         "--regenerate",
         action="store_true",
-        help="re-solve the two-sphere problem at every table node (a few minutes)",
+        help="re-solve the two-sphere problem at every table node (30-90 s on 2 cores)",
     )
 
 

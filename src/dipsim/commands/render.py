@@ -5,7 +5,7 @@ from __future__ import annotations
 from dipsim.render import COLORS, render_movie, render_png
 
 NAME = "render"
-HELP = "draw a snapshot (PNG) or a movie (MP4, needs ffmpeg) of a run"
+HELP = "draw a snapshot (PNG) or a movie (MP4, through imageio-ffmpeg) of a run"
 
 
 def configure(parser):
