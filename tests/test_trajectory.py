@@ -12,6 +12,7 @@ import pytest
 from dipsim.contact_log import ContactLog, Contacts
 from dipsim.records import FrameData
 from dipsim.trajectory import (
+    SCHEMA_VERSION,
     TrajectoryReader,
     TrajectoryWriter,
     read_frame,
@@ -96,7 +97,14 @@ def _write(path, frames, **meta):
 
 
 def test_round_trip(tmp_path, rng):
-    frames = [dataclasses.replace(f, contact_moment=rng.normal(size=(3, 3))) for f in _frames(rng)]
+    frames = [
+        dataclasses.replace(
+            f,
+            contact_moment=rng.normal(size=(3, 3)),
+            particle_stress=rng.normal(size=(3, 3, 3)) if k % 2 else None,
+        )
+        for k, f in enumerate(_frames(rng))
+    ]
     path = tmp_path / "t.gsd"
     _write(path, frames, seed=3, t_discard=0.2)
     traj = read_trajectory(path)
@@ -115,27 +123,36 @@ def test_round_trip(tmp_path, rng):
     np.testing.assert_array_equal(traj.ev_iterations, np.arange(6))
     assert traj.t_discard == 0.2
     assert read_metadata(path)["seed"] == 3
-    assert read_metadata(path)["schema_version"] == 3
+    assert read_metadata(path)["schema_version"] == SCHEMA_VERSION == 4
     np.testing.assert_array_equal(traj.contact_moment, [f.contact_moment for f in frames])
     np.testing.assert_array_equal(traj.read(2, 4).contact_moment, traj.contact_moment[2:4])
+    # the frames without a stress evaluation hold NaN, the others their values exactly
+    stress = [
+        np.full((3, 3, 3), np.nan) if f.particle_stress is None else f.particle_stress
+        for f in frames
+    ]
+    np.testing.assert_array_equal(traj.particle_stress, stress)
+    np.testing.assert_array_equal(traj.read(1, 3).particle_stress, traj.particle_stress[1:3])
     for schema in (1, 2):  # written before the contact stress
         assert read_trajectory(DATA / f"schema{schema}_records.gsd").contact_moment is None
+    for schema in (1, 2, 3):  # written before the particle stress
+        assert read_trajectory(DATA / f"schema{schema}_records.gsd").particle_stress is None
 
 
-DATA = Path(__file__).parent / "data"  # the schema-1 and -2 files, their provenance: README.md
+DATA = Path(__file__).parent / "data"  # the schema-1, -2, -3 files, their provenance: README.md
 
 
-@pytest.mark.parametrize("schema", [1, 2])
+@pytest.mark.parametrize("schema", [1, 2, 3])
 @pytest.mark.parametrize(("start", "stop"), [(0, None), (2, 5), (1, 2), (3, None)])
 def test_every_schema_gives_the_same_contact_log(tmp_path, rng, schema, start, stop):
-    """The frames of the schema-1 and schema-2 fixtures, written now in schema 3, read back as
+    """The frames of the schema-1, -2 and -3 fixtures, written now in schema 4, read back as
     the same ContactLog, whole or in slices (schema 1 rebuilt through the tracker, primed with
     the frame before the slice; schema 2's class per contact made a histogram per step)."""
     _write(tmp_path / "3.gsd", _frames(rng, count=8))
     old = read_trajectory(DATA / f"schema{schema}_records.gsd", start, stop)
     new = read_trajectory(tmp_path / "3.gsd", start, stop)
     assert old.metadata["schema_version"] == schema
-    assert new.metadata["schema_version"] == 3
+    assert new.metadata["schema_version"] == SCHEMA_VERSION
     assert_same_log(old.contacts, new.contacts)
     assert old.contacts.first_step == 10 * max(start - 1, 0)
     assert new.contacts.last_step == old.step[-1]
@@ -144,7 +161,8 @@ def test_every_schema_gives_the_same_contact_log(tmp_path, rng, schema, start, s
 
 @pytest.mark.parametrize(
     "name",
-    [f"schema{k}_{kind}.gsd" for k in (1, 2) for kind in ("records", "synthetic")] + ["schema 3"],
+    [f"schema{k}_{kind}.gsd" for k in (1, 2) for kind in ("records", "synthetic")]
+    + ["schema3_records.gsd", "schema 4"],
 )
 @pytest.mark.parametrize("size", [1, 3])
 def test_a_reader_in_chunks_gives_the_whole_trajectory(tmp_path, rng, name, size):
@@ -152,8 +170,8 @@ def test_a_reader_in_chunks_gives_the_whole_trajectory(tmp_path, rng, name, size
     its positions, velocities, per-frame records, contact counts, angle classes and onsets:
     what the streaming analyses read (a chunk's ends are those its frames record)."""
     path = DATA / name
-    if name == "schema 3":
-        path = tmp_path / "3.gsd"
+    if name == "schema 4":
+        path = tmp_path / "4.gsd"
         _write(path, _frames(rng, count=8))
     whole = read_trajectory(path)
     with TrajectoryReader(path) as reader:

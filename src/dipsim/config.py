@@ -85,9 +85,14 @@ class TimeConfig:
 
 @dataclass(frozen=True)
 class OutputConfig:
-    """[output]: a trajectory frame every `every` time steps (the first at step 0)."""
+    """[output]: a trajectory frame every `every` time steps (the first at step 0); the
+    particle stress of the sphere moments (`stress.ParticleStress`) at every `stress_every`-th
+    frame (0: never). The defaults sample it every 0.5 a/U0 at dt = 0.01: stress values that
+    far apart are nearly independent, and at N = 1000 the evaluation then costs ~8 % of the
+    steps (at every frame ~40 %; docs/benchmarks.md)."""
 
     every: int = 10
+    stress_every: int = 5
 
 
 @dataclass(frozen=True)
@@ -148,7 +153,7 @@ _KINDS = {
         "integrator": str,
         "checkpoint_interval": float,
     },
-    "output": {"every": int},
+    "output": {"every": int, "stress_every": int},
 }
 _REQUIRED = {"system": ("volume_fraction", "seed"), "run": ("t_total",)}
 
@@ -294,6 +299,8 @@ def parse_config(raw: dict, base_dir: Path | None = None) -> RunConfig:
     output = OutputConfig(**t["output"])
     if output.every < 1:
         raise InputError(f"output.every: must be >= 1, got {output.every}")
+    if output.stress_every < 0:
+        raise InputError(f"output.stress_every: must be >= 0 (0: never), got {output.stress_every}")
     return RunConfig(system, physics, run, output)
 
 

@@ -30,12 +30,14 @@ class FrameData:
     contacts: Contacts = field(default_factory=Contacts)
     displacement_sq: np.ndarray = field(default_factory=lambda: np.zeros(3))
     contact_moment: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+    particle_stress: np.ndarray | None = None  # (3, 3, 3) stress.MOMENT_CONTRIBUTIONS, or none
 
 
 # the arrays of a Trajectory with one row per frame
 _PER_FRAME = ("step", "time", "positions", "velocities", "min_separation", "ev_iterations")
 _PER_FRAME = (*_PER_FRAME, "steps_covered")
-_OPTIONAL_PER_FRAME = ("displacement_sq", "contact_moment")  # None in older schemas
+# None in older schemas
+_OPTIONAL_PER_FRAME = ("displacement_sq", "contact_moment", "particle_stress")
 
 
 @dataclass(frozen=True)
@@ -54,6 +56,8 @@ class Trajectory:
     metadata: dict
     displacement_sq: np.ndarray | None = None  # (F, 3); None in schema 1
     contact_moment: np.ndarray | None = None  # (F, 3, 3); None before schema 3
+    # (F, 3, 3, 3) by stress.MOMENT_CONTRIBUTIONS, NaN where not evaluated; None before schema 4
+    particle_stress: np.ndarray | None = None
 
     @property
     def t_discard(self) -> float:

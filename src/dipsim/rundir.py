@@ -94,6 +94,20 @@ def default_model(config: RunConfig, nthreads: int = 1):
     )
 
 
+def particle_stress_plan(config: RunConfig):
+    """The run's `stress.ParticleStress` (its sums at the far field's tolerance)."""
+    from dipsim.stress import ParticleStress
+
+    p = config.physics
+    return ParticleStress(
+        config.system.n_particles,
+        config.system.box_length,
+        p.mechanism,
+        p.tolerance,
+        p.near_field_cutoff,
+    )
+
+
 def far_field_record(config: RunConfig) -> dict:
     """The far-field parameters this configuration gets (`far_field.parameters`), for the
     trajectory's metadata: the same for any thread count."""
@@ -458,6 +472,8 @@ def _drive(config: RunConfig, out: Path, model, quiet, log, checkpoint, initial)
     s, r = config.system, config.run
     params = StepParameters.from_config(config)
     n_steps, every = r.n_steps, config.output.every
+    stress_every = every * config.output.stress_every  # steps
+    stress = particle_stress_plan(config) if stress_every else None
     wall0 = time.monotonic()
     if checkpoint is None:
         log(
@@ -535,6 +551,11 @@ def _drive(config: RunConfig, out: Path, model, quiet, log, checkpoint, initial)
                     contacts=Contacts.concatenate([p.contacts for p in pending]),
                     displacement_sq=sum((p.displacement_sq for p in pending), np.zeros(3)),
                     contact_moment=sum((p.contact_moment for p in pending), np.zeros((3, 3))),
+                    particle_stress=(
+                        stress.evaluate(state.positions)
+                        if stress is not None and state.step % stress_every == 0
+                        else None
+                    ),
                 )
             )
             pending = []

@@ -1,4 +1,4 @@
-"""GSD trajectories of dipsim runs (schema 3; schemas 1 and 2 are read too: ARCHITECTURE.md).
+"""GSD trajectories of dipsim runs (schema 4; schemas 1-3 are read too: ARCHITECTURE.md).
 
 HOOMD conventions, so OVITO, freud and MDAnalysis read the files: box [L, L, L, 0, 0, 0],
 float32 positions wrapped into [-L/2, L/2) with int32 image flags, one particle type "A" of
@@ -9,7 +9,7 @@ records, right after a flush, the bytes the GSD file layer rewrites in place (th
 header, the chunk index and the name list, GSD file layer v2) and the file size;
 ``restore_trajectory`` puts those bytes back and truncates the appended tail, which returns
 the file to exactly its state at the checkpoint however it was damaged after it. The token also
-holds the writer's contact tracker (schemas 2 and 3 record contact events across frames) and a
+holds the writer's contact tracker (schemas 2-4 record contact events across frames) and a
 digest of the first and the last frame's chunks (data chunks are never rewritten, so they can be
 checked in a damaged file too): ``check_trajectory`` refuses a file that is not the one the
 token was taken of (another run's, replaced, truncated) or of another file-layer version, before
@@ -19,9 +19,14 @@ Contacts: schema 1 stored every excluded-volume record (step, i, j, R, Theta: 32
 contact per step); schema 2 the angle class of each (a byte per contact per step, plus onset and
 end events); schema 3 the compact :class:`~dipsim.contact_log.ContactLog` (per step a sparse
 histogram of the classes: at most ~500 bytes per step whatever the number of contacts, plus the
-events). All read back as a ContactLog, schema 1 through the same
+events; schema 4 the same contacts). All read back as a ContactLog, schema 1 through the same
 :class:`~dipsim.contact_log.ContactTracker` the writer uses, schema 2 through
 :func:`~dipsim.contact_log.sparse_histogram`, so every contact statistic is the same from any.
+
+Stress: schema 3 added each frame's summed excluded-volume push moment (``contact_moment``,
+3 x 3), schema 4 the particle stress of the sphere moments and DEP virial at the frame
+(``particle_stress``, `stress.MOMENT_CONTRIBUTIONS` x 3 x 3; NaN at frames between the
+``output.stress_every`` steps).
 """
 
 from __future__ import annotations
@@ -49,8 +54,8 @@ from dipsim.errors import InputError
 from dipsim.periodic_box import wrap, wrap_with_images
 from dipsim.records import FrameData, Trajectory
 
-SCHEMA_VERSION = 3
-READABLE_SCHEMAS = (1, 2, 3)
+SCHEMA_VERSION = 4
+READABLE_SCHEMAS = (1, 2, 3, 4)
 _LOG = "dipsim/"
 _LOG_CHUNK = "log/" + _LOG  # the chunk names of gsd.hoomd's frame.log entries
 _FRAME_LOGS = ("time", "min_separation", "ev_iterations", "steps_covered")
@@ -68,6 +73,13 @@ FILE_LAYER = 2  # the gsd file-layer (major) version whose header and index the 
 
 
 _EVENT_CHUNKS = ("onset", "end")
+_STRESS_SIZE = 27  # particle_stress: stress.MOMENT_CONTRIBUTIONS x 3 x 3
+# per-frame logs of later schemas: (name, first schema, shape per frame)
+_OPTIONAL_LOGS = (
+    ("displacement_sq", 2, (3,)),
+    ("contact_moment", 3, (3, 3)),
+    ("particle_stress", 4, (3, 3, 3)),
+)
 
 
 class TrajectoryWriter:
@@ -124,6 +136,12 @@ class TrajectoryWriter:
             log[_LOG + name] = values
         log[_LOG + "displacement_sq"] = np.asarray(data.displacement_sq, np.float64)
         log[_LOG + "contact_moment"] = np.asarray(data.contact_moment, np.float64).reshape(9)
+        stress = data.particle_stress
+        log[_LOG + "particle_stress"] = (
+            np.full(_STRESS_SIZE, np.nan)
+            if stress is None
+            else np.asarray(stress, np.float64).reshape(_STRESS_SIZE)
+        )
         if self._metadata is not None:
             blob = json.dumps(self._metadata, sort_keys=True).encode()
             log[_LOG + "metadata_json"] = np.frombuffer(blob, np.uint8)
@@ -347,7 +365,8 @@ class TrajectoryReader:
         return L, len(self._chunk(frame, "particles/position"))
 
     def _logs(self, frames: range) -> dict[str, np.ndarray]:
-        """step, the _FRAME_LOGS, displacement_sq (schema >= 2) and contact_moment (>= 3)."""
+        """step, the _FRAME_LOGS, displacement_sq (schema >= 2), contact_moment (>= 3) and
+        particle_stress (>= 4)."""
         logs = {name: np.empty(len(frames)) for name in _FRAME_LOGS}
         step = np.empty(len(frames), np.int64)
         for t, k in enumerate(frames):
@@ -357,7 +376,7 @@ class TrajectoryReader:
         logs["step"] = step
         logs["steps_covered"] = logs["steps_covered"].astype(np.int64)
         logs["ev_iterations"] = logs["ev_iterations"].astype(np.int64)
-        for name, since, shape in (("displacement_sq", 2, (3,)), ("contact_moment", 3, (3, 3))):
+        for name, since, shape in _OPTIONAL_LOGS:
             logs[name] = None
             if self.schema >= since:
                 values = [self._chunk(k, _LOG_CHUNK + name) for k in frames]
@@ -388,6 +407,10 @@ class TrajectoryReader:
     def contact_moment(self) -> np.ndarray | None:
         return self._all_logs["contact_moment"]
 
+    @property
+    def particle_stress(self) -> np.ndarray | None:
+        return self._all_logs["particle_stress"]
+
     def read(self, start: int = 0, stop: int | None = None) -> Trajectory:
         """Frames [start, stop) into arrays of the final size (peak memory about the result's
         size), with the contacts of the steps the frames cover, as a ContactLog (schema 1:
@@ -404,7 +427,7 @@ class TrajectoryReader:
         logs = self._logs(frames)
         step, covered = logs["step"], logs["steps_covered"]
         first_step = int(step[0] - covered[0]) if frames else 0
-        read = {1: _tracked_records, 2: _classed_contacts, 3: _compact_contacts}[self.schema]
+        read = {1: _tracked_records, 2: _classed_contacts}.get(self.schema, _compact_contacts)
         return Trajectory(
             step=step,
             time=logs["time"],
@@ -418,6 +441,7 @@ class TrajectoryReader:
             metadata=self.metadata,
             displacement_sq=logs["displacement_sq"],
             contact_moment=logs["contact_moment"],
+            particle_stress=logs["particle_stress"],
         )
 
 

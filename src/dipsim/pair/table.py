@@ -387,6 +387,57 @@ def pair_moment(
     )
 
 
+@jit()
+def _moment_sum(dx, r, f, out):
+    """out += sum over pairs k of the moment of functions f[:, k] (`pair_moment`'s basis, e = z)
+    and, in out[3:], of the virial x (x) F with F of forces f[6:9, k] (`pair_force`)."""
+    for k in range(dx.shape[0]):
+        inv = 1.0 / r[k]
+        d = (dx[k, 0] * inv, dx[k, 1] * inv, dx[k, 2] * inv)
+        c = d[2]
+        s1, s2, s3, s4, t1, t2 = f[0, k], f[1, k], f[2, k], f[3, k], f[4, k], f[5, k]
+        fr = f[6, k] * c * c + f[7, k] - f[8, k] * c * c
+        force = (fr * d[0], fr * d[1], fr * d[2] + f[8, k] * c)
+        iso = -s1 / 3.0 - (2.0 / 3.0) * s2 * c * c - (s3 * c * c + s4) / 3.0 + t1 * c * c + t2
+        dd = s3 * c * c + s4
+        for i in range(3):
+            for j in range(3):
+                v = dd * d[i] * d[j]
+                if i == 2:
+                    v += s2 * c * d[j]
+                if j == 2:
+                    v += s2 * c * d[i]
+                if i == j:
+                    v += iso
+                    if i == 2:
+                        v += s1
+                out[0, i, j] += v
+                out[1, i, j] += dx[k, i] * force[j]
+
+
+def pair_function_sums(separation, functions) -> np.ndarray:
+    """(2, 3, 3): over pairs k, the sums of the moment of the six stress functions
+    functions[:6, k] (`pair_moment`'s basis, e = z) and of the virial x (x) F of the force
+    functions functions[6:9, k] (`pair_force`), separations x (K, 3) = x_a - x_b."""
+    x = np.ascontiguousarray(separation, dtype=np.float64).reshape(-1, 3)
+    r = np.sqrt(np.einsum("ki,ki->k", x, x))
+    out = np.zeros((2, 3, 3))
+    _moment_sum(x, r, np.ascontiguousarray(functions, dtype=np.float64), out)
+    return out
+
+
+def pair_sums(separation, mechanism: str = "dip", correction: bool = False) -> np.ndarray:
+    """`pair_function_sums` of the table's functions of `mechanism` at the separations (K, 3):
+    the sums of `pair_moment` (e = z) and of x (x) `pair_force`; correction=True: of the exact
+    minus the far-field ones (what the near-field pairs add to the far field)."""
+    x = np.asarray(separation, dtype=np.float64).reshape(-1, 3)
+    r = _check_r(np.sqrt(np.einsum("ki,ki->k", x, x)))
+    f = np.concatenate([stress_functions(r, mechanism), force_functions(r)])
+    if correction:
+        f = f - np.concatenate([stress_functions(r, mechanism, True), force_functions(r, True)])
+    return pair_function_sums(x, f)
+
+
 PAIR_SEPARATIONS = (2.01, 2.05, 2.1, 2.2, 2.5, 3.0)  # units a: the curves of paper Fig. 10a
 
 
