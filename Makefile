@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.dipsim-installed
 
-.PHONY: demo test validate paper contacts lint clean
+.PHONY: demo test validate paper contacts stress lint clean
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "dipsim needs Python >= 3.11"'
@@ -37,6 +37,18 @@ contacts: $(STAMP)
 	for s in $(CONTACT_STUDIES); do \
 	  $(BIN)/dipsim sweep examples/contacts_$$s.toml --out runs/contacts/$$s && \
 	  $(BIN)/dipsim report runs/contacts/$$s --export results/contacts/$$s || exit 1; \
+	done
+
+# The particle stress study (issue #23, docs/stress.md): examples/stress.toml into runs/stress and
+# results/stress, then its checks examples/stress_{dt,size,seed}.toml into runs/stress_checks/NAME
+# and results/stress-checks/NAME (resumable, like paper). Cost: docs/benchmarks.md.
+STRESS_CHECKS := dt size seed
+stress: $(STAMP)
+	$(BIN)/dipsim sweep examples/stress.toml --out runs/stress
+	$(BIN)/dipsim report runs/stress --export results/stress
+	for s in $(STRESS_CHECKS); do \
+	  $(BIN)/dipsim sweep examples/stress_$$s.toml --out runs/stress_checks/$$s && \
+	  $(BIN)/dipsim report runs/stress_checks/$$s --export results/stress-checks/$$s || exit 1; \
 	done
 
 validate: $(STAMP)

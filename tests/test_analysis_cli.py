@@ -7,6 +7,7 @@ import pytest
 
 from dipsim.analysis import curve_arrays, run_analysis
 from dipsim.analysis.contacts import DEFINITIONS
+from dipsim.analysis.registry import STRESS_CONTRIBUTIONS
 from dipsim.analysis.summary import AnalysisParameters, summarize
 from dipsim.analysis.synthetic import ou_frames
 from dipsim.cli import main
@@ -62,6 +63,8 @@ CURVE_KEYS = {
     "snapshot_positions",
     "snapshot_speed",
     "snapshot_time",
+    "stress_mean",
+    "stress_error",
     "snapshot_frame",
     "snapshot_box_length",
 }
@@ -237,6 +240,9 @@ def test_analyze_writes_curves_with_the_documented_keys(run_dir):
         M = len(c["occupancy_mean_counts"])
         assert c["occupancy_distributions"].shape[0] == M
         assert c["occupancy_sigma"].shape == c["occupancy_sigma_error"].shape == (M,)
+        assert (
+            c["stress_mean"].shape == c["stress_error"].shape == (len(STRESS_CONTRIBUTIONS), 3, 3)
+        )
         for key in CURVE_KEYS:  # deterministic analyses: the same numbers exactly
             assert np.array_equal(c[key], expected[key], equal_nan=True), key
 

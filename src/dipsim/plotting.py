@@ -215,6 +215,22 @@ def plot_versus_phi(ax, phi, value, error=None, label=None, ylabel=None, hollow=
     return ax
 
 
+def plot_stress_contributions(ax, names, values, errors):
+    """Grouped bars of Sigma_xx, Sigma_yy, Sigma_zz, N and Pi (columns of values (C, 5), with
+    errors) for each contribution ``names`` (C), units eps E0^2."""
+    values, errors = np.asarray(values, np.float64), np.asarray(errors, np.float64)
+    labels = [r"$\Sigma_{xx}$", r"$\Sigma_{yy}$", r"$\Sigma_{zz}$", r"$N$", r"$\Pi$"]
+    width = 0.8 / max(len(names), 1)
+    for c, name in enumerate(names):
+        where = np.arange(len(labels)) + (c - 0.5 * (len(names) - 1)) * width
+        ax.bar(where, values[c], width, yerr=errors[c], capsize=2, label=name.replace("_", " "))
+    ax.axhline(0.0, color="0.5", lw=0.6)
+    ax.set_xticks(np.arange(len(labels)), labels)
+    ax.set_ylabel(r"particle stress $(\epsilon E_0^2)$")
+    ax.legend(fontsize="small")
+    return ax
+
+
 def plot_contact_angles(ax, edges, curves: dict, theta_c: float):
     """P(Theta) of contacts ({label: density on edges}) in units of pi, with the isotropic
     sin Theta and the attractive/repulsive threshold Theta_c."""

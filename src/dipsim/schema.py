@@ -12,8 +12,8 @@ from __future__ import annotations
 from dipsim.errors import InputError
 
 VERSION_KEY = "schema_version"
-SUMMARY_VERSION = (1, 1)  # analysis/summary.json (1.1: the "stress" entries)
-CURVES_VERSION = (1, 0)  # analysis/curves.npz
+SUMMARY_VERSION = (1, 2)  # analysis/summary.json (1.1: the "stress" entries; 1.2: by moment)
+CURVES_VERSION = (1, 1)  # analysis/curves.npz (1.1: stress_mean, stress_error)
 UNVERSIONED = (1, 0)  # a file written before versions were
 
 

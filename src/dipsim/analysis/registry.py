@@ -44,12 +44,12 @@ from dipsim.analysis.min_separation import MinimumSeparation
 from dipsim.analysis.msd import MeanSquaredDisplacement, fft_columns
 from dipsim.analysis.occupancy import REPORTED_MEAN_COUNTS, Occupancy, default_mean_counts
 from dipsim.analysis.pair_distribution import PairDistribution
-from dipsim.analysis.stress import COMPONENTS, StressStatistics
+from dipsim.analysis.stress import COMPONENTS, StressStatistics, plot_contributions
 from dipsim.analysis.velocity import VelocityStatistics, frame_moments
 from dipsim.cell_list import neighbor_pairs
 from dipsim.config import PhysicsConfig
 from dipsim.periodic_box import wrap
-from dipsim.stress import contact_stress
+from dipsim.stress import MOMENT_CONTRIBUTIONS, contact_stress
 
 if TYPE_CHECKING:
     from dipsim.analysis.summary import AnalysisParameters
@@ -312,15 +312,41 @@ DISPLACEMENT_VELOCITY = Analysis(
 STRESS_UNITS = "eps E0^2"  # = eta U0 / a
 
 
+#: The summary's stress contributions: the sphere moments and DEP virial (schema 4), the
+#: contacts (schema 3) and their total, at the frames that carry the moments.
+STRESS_CONTRIBUTIONS = (*MOMENT_CONTRIBUTIONS, "contact", "total")
+
+
 def _stress(s: Steady) -> dict[str, StressStatistics | None]:
-    """Each stress contribution the trajectory carries, per frame (schema 3: the contacts')."""
+    """Each stress contribution the trajectory carries, per frame: the contact stress of the
+    steps each steady-state frame covers (schema >= 3), the moments and DEP virial at the frames
+    that carry them (schema 4, every ``output.stress_every``-th frame), and the total at those
+    frames (their moments + the contact stress of the steps up to them)."""
     t = s.traj
+    out: dict[str, StressStatistics | None] = dict.fromkeys(STRESS_CONTRIBUTIONS)
     if t.contact_moment is None:
-        return {"contact": None}
+        return out
     covered = t.steps_covered[s.start + 1 :]
     dt = (t.time[-1] - t.time[s.start]) / (s.last_step - s.first_step)  # the time step
-    sigma = contact_stress(t.contact_moment[s.start + 1 :], dt, s.L**3, covered)
-    return {"contact": StressStatistics().compute(sigma)}
+    contact = contact_stress(t.contact_moment[s.start + 1 :], dt, s.L**3, covered)
+    out["contact"] = StressStatistics().compute(contact)
+    moments = None if t.particle_stress is None else t.particle_stress[s.start + 1 :]
+    rows = np.zeros(0, bool) if moments is None else np.isfinite(moments).all(axis=(1, 2, 3))
+    if rows.sum() >= 2:
+        for k, name in enumerate(MOMENT_CONTRIBUTIONS):
+            out[name] = StressStatistics().compute(moments[rows, k])
+        out["total"] = StressStatistics().compute(moments[rows].sum(axis=1) + contact[rows])
+    return out
+
+
+def _stress_curves(stress: dict) -> dict:
+    """The mean tensor and its blocked error per contribution (STRESS_CONTRIBUTIONS order;
+    NaN where the trajectory lacks one)."""
+    nan = np.full((3, 3), np.nan)
+    return {
+        "stress_mean": np.array([st.mean if st else nan for st in stress.values()]),
+        "stress_error": np.array([st.error if st else nan for st in stress.values()]),
+    }
 
 
 def _stress_summary(stress: dict) -> dict:
@@ -340,6 +366,8 @@ STRESS = Analysis(
     "stress",
     _stress,
     summary=_stress_summary,
+    curves=_stress_curves,
+    figures=(Plot("stress.png", plot_contributions, (6, 4), lambda stress: any(stress.values())),),
     converged=lambda stress: {
         f"stress_{c}_{k}": b.converged
         for c, st in stress.items()

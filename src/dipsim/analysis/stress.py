@@ -43,3 +43,22 @@ class StressStatistics(Analysis):
         self.pressure = self.blocks["Pi"].mean
         self.pressure_error = self.blocks["Pi"].error
         return self
+
+
+def plot_contributions(stress: dict, ax):
+    """Bars of Sigma_xx, _yy, _zz, N and Pi with their errors for each contribution of
+    ``stress`` ({name: StressStatistics or None}; dipsim.plotting.plot_stress_contributions)."""
+    from dipsim.plotting import plot_stress_contributions
+
+    rows = {c: st for c, st in stress.items() if st}
+
+    def columns(st, value, error):
+        diagonal = [(value(st)[a, a], error(st)[a, a]) for a in range(3)]
+        return [
+            *diagonal,
+            (st.normal_stress_difference, st.normal_stress_difference_error),
+            (st.pressure, st.pressure_error),
+        ]
+
+    cells = np.array([columns(st, lambda s: s.mean, lambda s: s.error) for st in rows.values()])
+    return plot_stress_contributions(ax, list(rows), cells[..., 0], cells[..., 1])
