@@ -92,19 +92,24 @@ def _rows(d: Data, cells: Callable[[Group], list[str]]) -> list[list[str]]:
     return [[g.series, f"{g.phi:.4g}", *cells(g)] for g in d.all_groups]
 
 
+def _scalar(g: Group, key) -> tuple[float, float]:
+    """A summary scalar by its key, or by its path (key, name, ...) in nested entries."""
+    return g.scalar(key) if isinstance(key, str) else g.scalar(*key)
+
+
 def versus_phi(
     title, image, quantities, ylabel, units, notes=lambda d: [], table=None, extra=None
 ) -> Figure:
-    """A figure of summary scalars against phi (main series; a value flagged
-    ``diffusive_window: false`` is drawn hollow) with, unless ``table`` is given, the table of
-    those scalars for every group. ``extra(ax, data)`` adds to the plot."""
+    """A figure of summary scalars (a key, or a path into nested entries) against phi (main
+    series; a value flagged ``diffusive_window: false`` is drawn hollow) with, unless ``table``
+    is given, the table of those scalars for every group. ``extra(ax, data)`` adds to the plot."""
 
     def draw(d: Data):
         fig, ax = plt.subplots(figsize=(6, 4.5))
         phi = [g.phi for g in d.main]
         for key, label in quantities:
-            values = np.array([g.scalar(key) for g in d.main])
-            hollow = [not g.flag(key, "diffusive_window") for g in d.main]
+            values = np.array([_scalar(g, key) for g in d.main])
+            hollow = [isinstance(key, str) and not g.flag(key, "diffusive_window") for g in d.main]
             plot_versus_phi(
                 ax, phi, values[:, 0], values[:, 1], label=label, ylabel=ylabel, hollow=hollow
             )
@@ -116,7 +121,7 @@ def versus_phi(
 
     def scalars(d: Data) -> Table:
         header = ["series", "phi", *(f"{label} ({units})" for _, label in quantities)]
-        return header, _rows(d, lambda g: [pm(*g.scalar(k)) for k, _ in quantities])
+        return header, _rows(d, lambda g: [pm(*_scalar(g, k)) for k, _ in quantities])
 
     return Figure(title, image, draw, table or scalars, notes)
 
@@ -650,4 +655,84 @@ FIG10B = versus_phi(
     extra=_changeover_line,
 )
 
+# --- the particle stress (issue #23, docs/stress.md) ----------------------------------------
+
+_STRESS_LABELS = {
+    "total": "total",
+    "icep_moment": "ICEP moments",
+    "dep_moment": "DEP moments",
+    "dep_virial": "DEP force virial",
+    "contact": "contacts",
+}
+
+
+def _stress_notes(d: Data) -> list[str]:
+    return [
+        "Sigma^p = (1/V) sum of the sphere moments (stresslet with the slip term + pressure "
+        "moment) - (1/V) sum of the pair-force virials, units eps E0^2 (docs/model.md §3.4); "
+        "the field (Maxwell) stress is not included. Each mean with its blocked error; "
+        "total = the sum at the frames that carry the moments."
+    ]
+
+
+def _stress_figure(title, image, name, symbol) -> Figure:
+    return versus_phi(
+        title,
+        image,
+        [(("stress", c, name), label) for c, label in _STRESS_LABELS.items()],
+        symbol + r" $(\epsilon E_0^2)$",
+        "eps E0^2",
+        _stress_notes,
+    )
+
+
+STRESS_PRESSURE = _stress_figure(
+    "Particle pressure by contribution", "stress_pressure.png", "pressure", r"$\Pi$"
+)
+STRESS_NORMAL = _stress_figure(
+    "Normal stress difference by contribution",
+    "stress_normal_difference.png",
+    "normal_stress_difference",
+    r"$N = \Sigma_{zz} - (\Sigma_{xx} + \Sigma_{yy})/2$",
+)
+
+
+def _dilute_ratio(g: Group, name: str) -> tuple[float, float]:
+    """N of a contribution over the lone spheres' n S0 (3/2)(2/3 + 1/3) = 9 pi n."""
+    value, error = g.scalar("stress", name, "normal_stress_difference")
+    scale = 9.0 * np.pi * 3.0 * g.phi / (4.0 * np.pi)
+    return value / scale, error / scale
+
+
+def _draw_dilute_ratio(d: Data):
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    phi = [g.phi for g in d.main]
+    for name in ("total", "icep_moment"):
+        values = np.array([_dilute_ratio(g, name) for g in d.main])
+        plot_versus_phi(ax, phi, values[:, 0], values[:, 1], label=_STRESS_LABELS[name])
+    ax.axhline(1.0, color="k", ls=":", lw=1, label=r"lone spheres, $9\pi n$")
+    ax.set_ylabel(r"$N / (9 \pi n)$")
+    ax.legend(fontsize="small")
+    return fig
+
+
+def _dilute_ratio_table(d: Data) -> Table:
+    header = ["series", "phi", "N/(9 pi n) total", "N/(9 pi n) ICEP moments"]
+    return header, _rows(
+        d, lambda g: [pm(*_dilute_ratio(g, "total")), pm(*_dilute_ratio(g, "icep_moment"))]
+    )
+
+
+STRESS_DILUTE = Figure(
+    "Normal stress difference over the lone spheres' 9 pi n",
+    "stress_dilute_ratio.png",
+    _draw_dilute_ratio,
+    _dilute_ratio_table,
+    lambda d: [
+        "n S0 = 9 pi n (ee - I/3) eps E0^2 is the stress of lone ICEP spheres (n = 3 phi/4 pi "
+        "a^-3): the ratio -> 1 as phi -> 0; its departure is the interactions' share."
+    ],
+)
+
 FIGURES = (FIG1, FIG2A, FIG2B, FIG5, FIG6A, FIG6B, FIG9A, FIG9B, FIG9C, FIG10A, FIG10B)
+FIGURES += (STRESS_PRESSURE, STRESS_NORMAL, STRESS_DILUTE)
