@@ -86,10 +86,10 @@ class TimeConfig:
 @dataclass(frozen=True)
 class OutputConfig:
     """[output]: a trajectory frame every `every` time steps (the first at step 0); the
-    particle stress of the sphere moments (`stress.ParticleStress`) at every `stress_every`-th
-    frame (0: never). The defaults sample it every 0.5 a/U0 at dt = 0.01: stress values that
-    far apart are nearly independent, and at N = 1000 the evaluation then costs ~8 % of the
-    steps (at every frame ~40 %; docs/benchmarks.md)."""
+    particle stress of the sphere moments (`particle_stress.ParticleStress`) at every
+    `stress_every`-th frame (0: never). The defaults sample it every 0.5 a/U0 at dt = 0.01:
+    stress values that far apart are nearly independent, and at N = 1000 the evaluation then
+    costs ~8 % of the steps (at every frame ~40 %; docs/benchmarks.md)."""
 
     every: int = 10
     stress_every: int = 5

@@ -30,7 +30,9 @@ class FrameData:
     contacts: Contacts = field(default_factory=Contacts)
     displacement_sq: np.ndarray = field(default_factory=lambda: np.zeros(3))
     contact_moment: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
-    particle_stress: np.ndarray | None = None  # (3, 3, 3) stress.MOMENT_CONTRIBUTIONS, or none
+    particle_stress: np.ndarray | None = (
+        None  # (3, 3, 3) particle_stress.MOMENT_CONTRIBUTIONS, or none
+    )
 
 
 # the arrays of a Trajectory with one row per frame
@@ -56,7 +58,8 @@ class Trajectory:
     metadata: dict
     displacement_sq: np.ndarray | None = None  # (F, 3); None in schema 1
     contact_moment: np.ndarray | None = None  # (F, 3, 3); None before schema 3
-    # (F, 3, 3, 3) by stress.MOMENT_CONTRIBUTIONS, NaN where not evaluated; None before schema 4
+    # (F, 3, 3, 3) by particle_stress.MOMENT_CONTRIBUTIONS, NaN where not evaluated; None
+    # before schema 4
     particle_stress: np.ndarray | None = None
 
     @property

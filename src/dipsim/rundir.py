@@ -95,8 +95,8 @@ def default_model(config: RunConfig, nthreads: int = 1):
 
 
 def particle_stress_plan(config: RunConfig):
-    """The run's `stress.ParticleStress` (its sums at the far field's tolerance)."""
-    from dipsim.stress import ParticleStress
+    """The run's `particle_stress.ParticleStress` (its sums at the far field's tolerance)."""
+    from dipsim.particle_stress import ParticleStress
 
     p = config.physics
     return ParticleStress(

@@ -25,7 +25,7 @@ events; schema 4 the same contacts). All read back as a ContactLog, schema 1 thr
 
 Stress: schema 3 added each frame's summed excluded-volume push moment (``contact_moment``,
 3 x 3), schema 4 the particle stress of the sphere moments and DEP virial at the frame
-(``particle_stress``, `stress.MOMENT_CONTRIBUTIONS` x 3 x 3; NaN at frames between the
+(``particle_stress``, `particle_stress.MOMENT_CONTRIBUTIONS` x 3 x 3; NaN at frames between the
 ``output.stress_every`` steps).
 """
 
@@ -73,7 +73,7 @@ FILE_LAYER = 2  # the gsd file-layer (major) version whose header and index the 
 
 
 _EVENT_CHUNKS = ("onset", "end")
-_STRESS_SIZE = 27  # particle_stress: stress.MOMENT_CONTRIBUTIONS x 3 x 3
+_STRESS_SIZE = 27  # particle_stress: particle_stress.MOMENT_CONTRIBUTIONS x 3 x 3
 # per-frame logs of later schemas: (name, first schema, shape per frame)
 _OPTIONAL_LOGS = (
     ("displacement_sq", 2, (3,)),

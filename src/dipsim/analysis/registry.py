@@ -48,8 +48,9 @@ from dipsim.analysis.stress import COMPONENTS, StressStatistics, plot_contributi
 from dipsim.analysis.velocity import VelocityStatistics, frame_moments
 from dipsim.cell_list import neighbor_pairs
 from dipsim.config import PhysicsConfig
+from dipsim.particle_stress import MOMENT_CONTRIBUTIONS
 from dipsim.periodic_box import wrap
-from dipsim.stress import MOMENT_CONTRIBUTIONS, contact_stress
+from dipsim.stress import contact_stress
 
 if TYPE_CHECKING:
     from dipsim.analysis.summary import AnalysisParameters
