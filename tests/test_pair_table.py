@@ -27,6 +27,7 @@ from dipsim.pair.table import (
     pair_force,
     pair_functions,
     pair_moment,
+    pair_sums,
     radial_velocity,
     stress_functions,
 )
@@ -254,3 +255,23 @@ def test_stress_bad_input():
     with pytest.raises(InputError, match="separation"):
         pair_force(np.ones((2, 2)))
     assert tuple(table["stress_functions"]) == FUNCTIONS
+
+
+@pytest.mark.parametrize("mechanism", MECHANISMS)
+def test_pair_sums_are_the_sums_of_the_pair_moments_and_virials(mechanism, rng):
+    """`pair_sums` (one numba pass) against the sums over random pairs (r in [2, 12], random
+    directions, either sign) of `pair_moment` and of x (x) `pair_force`; correction=True
+    against the sums of exact minus far field. The same functions, another assembly: round-off
+    (1e-12 of the sum of the terms' magnitudes)."""
+    d = rng.normal(size=(50, 3))
+    x = d / np.linalg.norm(d, axis=1)[:, None] * rng.uniform(2.0, 12.0, 50)[:, None]
+    for correction in (False, True):
+        moment = pair_moment(x, mechanism=mechanism)
+        virial = np.einsum("ki,kj->kij", x, pair_force(x))
+        if correction:
+            moment = moment - pair_moment(x, mechanism=mechanism, far_field=True)
+            virial = virial - np.einsum("ki,kj->kij", x, pair_force(x, far_field=True))
+        got = pair_sums(x, mechanism, correction)
+        for g, terms in zip(got, (moment, virial), strict=True):
+            atol = 1e-12 * np.max(np.sum(np.abs(terms), axis=0))
+            np.testing.assert_allclose(g, terms.sum(axis=0), rtol=0, atol=atol)
