@@ -16,6 +16,7 @@ from pathlib import Path
 from dipsim.config import RunConfig
 from dipsim.errors import InputError
 from dipsim.far_field.mesh import SPREAD_CHUNKS
+from dipsim.far_field.moment_sums import moment_sum_parameters
 from dipsim.far_field.parameters import far_field_parameters
 from dipsim.velocities import NEAR_FIELD_SKIN
 
@@ -27,6 +28,10 @@ PARTICLE_BYTES = 2000
 # Per Verlet-list pair (near field, r_nf + NEAR_FIELD_SKIN): the search buffers, the sorted
 # list, the pairs closer than r_nf with their separations and pair functions.
 PAIR_BYTES = 250
+# Per pair of the particle stress's list at its r_cut (`particle_stress`, at the frames it is
+# evaluated): the search buffers (i, j, dx, r: 48 B, 1.2x the mean count) and the real-space
+# sum's contiguous copies.
+STRESS_PAIR_BYTES = 100
 # spheropack's Lubachevsky-Stillinger packing: ~210 B per a^3 of box (measured: 0.18 GB for
 # 20000 spheres at phi = 0.1, 0.057 GB at phi = 0.3, the same per box volume).
 PACKING_BYTES_PER_VOLUME = 210
@@ -69,7 +74,13 @@ def run_bytes(config: RunConfig) -> int:
     pairs_per_sphere = 0.5 * s.volume_fraction * reach**3  # (4/3 pi r^3) n / 2, n = phi / (4/3 pi)
     packing = PACKING_BYTES_PER_VOLUME * s.box_length**3 if s.initial == "random" else 0
     particles = s.n_particles * (PARTICLE_BYTES + PAIR_BYTES * pairs_per_sphere)
-    return int(mesh_bytes(far.grid, far.window_width) + particles + packing)
+    stress = 0.0
+    if config.output.stress_every:
+        r_cut = moment_sum_parameters(
+            s.n_particles, s.box_length, p.tolerance, p.near_field_cutoff
+        ).r_cut
+        stress = STRESS_PAIR_BYTES * s.n_particles * 0.5 * s.volume_fraction * r_cut**3
+    return int(mesh_bytes(far.grid, far.window_width) + particles + packing + stress)
 
 
 def analysis_bytes(config: RunConfig) -> int:

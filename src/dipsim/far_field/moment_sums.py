@@ -334,9 +334,9 @@ class MomentSumPlan:
 
     def evaluate(self, x, dx, r, r_near: float = math.inf) -> MomentSums:
         """The sums for positions x (N, 3) whose minimum-image pairs closer than r_cut are
-        (dx, r) (more distant ones are ignored); DEP moments of the pairs beyond r_near."""
-        near = r < self.parameters.r_cut
-        real = real_space_sums(dx[near], r[near], self.parameters.xi, r_near)
+        (dx, r) (pairs beyond add their negligible real-space terms); DEP moments of the pairs
+        beyond r_near."""
+        real = real_space_sums(dx, r, self.parameters.xi, r_near)
         four = self.fourier(x)
         return MomentSums(
             *(
