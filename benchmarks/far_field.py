@@ -25,14 +25,16 @@ from dipsim.far_field.real_space import RealSpaceSum
 CLOCK = time.perf_counter
 
 
-def median_time(fn, repeats: int) -> float:
-    """Median time of fn() over `repeats` calls, after one warm-up call."""
+def median_time(fn, repeats: int, clock=None) -> float:
+    """Median time of fn() over `repeats` calls, after one warm-up call (``clock``: default
+    this module's CLOCK)."""
+    clock = clock or CLOCK
     fn()
     times = []
     for _ in range(repeats):
-        t0 = CLOCK()
+        t0 = clock()
         fn()
-        times.append(CLOCK() - t0)
+        times.append(clock() - t0)
     return float(np.median(times))
 
 

@@ -30,6 +30,7 @@ from dipsim.integrators import adams_bashforth2  # noqa: E402
 from dipsim.packing import random_packing  # noqa: E402
 from dipsim.particle_stress import ParticleStress  # noqa: E402
 from dipsim.periodic_box import wrap  # noqa: E402
+from far_field import median_time  # noqa: E402
 from step import DC, DT, TOL, WARMUP, make_model  # noqa: E402
 
 CLOCK = time.perf_counter  # --cpu: time.process_time (a loaded machine)
@@ -38,14 +39,8 @@ STEPS_PER_STRESS = OutputConfig().every * OutputConfig().stress_every
 
 
 def median_ms(fn, repeats: int) -> float:
-    """Median ms of fn() over `repeats` calls, after one warm-up call."""
-    fn()
-    times = []
-    for _ in range(repeats):
-        t0 = CLOCK()
-        fn()
-        times.append(CLOCK() - t0)
-    return 1e3 * float(np.median(times))
+    """Median ms of fn() over `repeats` calls, after one warm-up call, by CLOCK."""
+    return 1e3 * median_time(fn, repeats, CLOCK)
 
 
 def step_ms(n, L, x, tol, steps) -> float:

@@ -78,34 +78,26 @@ _TOKEN = "token_"
 _LOGGED_FAILURES = 20  # excluded-volume failures logged one by one; later ones only counted
 
 
+def _plan_args(config: RunConfig) -> tuple:
+    """(N, L, mechanism, tol, r_nf): what the velocity model and the stress plan are built of."""
+    p = config.physics
+    s = config.system
+    return s.n_particles, s.box_length, p.mechanism, p.tolerance, p.near_field_cutoff
+
+
 def default_model(config: RunConfig, nthreads: int = 1):
     """The production velocity model: far field (on nthreads threads; results do not depend on
     it) + near-field corrections."""
     from dipsim.velocities import VelocityModel
 
-    p = config.physics
-    return VelocityModel(
-        config.system.n_particles,
-        config.system.box_length,
-        p.mechanism,
-        p.tolerance,
-        p.near_field_cutoff,
-        nthreads=nthreads,
-    )
+    return VelocityModel(*_plan_args(config), nthreads=nthreads)
 
 
 def particle_stress_plan(config: RunConfig):
     """The run's `particle_stress.ParticleStress` (its sums at the far field's tolerance)."""
     from dipsim.particle_stress import ParticleStress
 
-    p = config.physics
-    return ParticleStress(
-        config.system.n_particles,
-        config.system.box_length,
-        p.mechanism,
-        p.tolerance,
-        p.near_field_cutoff,
-    )
+    return ParticleStress(*_plan_args(config))
 
 
 def far_field_record(config: RunConfig) -> dict:
