@@ -25,9 +25,9 @@ from dipsim.pair.table import (
     force_functions,
     load_table,
     pair_force,
+    pair_function_sums,
     pair_functions,
     pair_moment,
-    pair_sums,
     radial_velocity,
     stress_functions,
 )
@@ -258,10 +258,11 @@ def test_stress_bad_input():
 
 
 @pytest.mark.parametrize("mechanism", MECHANISMS)
-def test_pair_sums_are_the_sums_of_the_pair_moments_and_virials(mechanism, rng):
-    """`pair_sums` (one numba pass) against the sums over random pairs (r in [2, 12], random
-    directions, either sign) of `pair_moment` and of x (x) `pair_force`; correction=True
-    against the sums of exact minus far field. The same functions, another assembly: round-off
+def test_pair_function_sums_are_the_sums_of_the_pair_moments_and_virials(mechanism, rng):
+    """`pair_function_sums` (one numba pass) of the table's functions against the sums over
+    random pairs (r in [2, 12], random directions, either sign) of `pair_moment` and of
+    x (x) `pair_force`; exact minus far-field functions against the sums of exact minus far
+    field. The same functions, another assembly: round-off
     (1e-12 of the sum of the terms' magnitudes)."""
     d = rng.normal(size=(50, 3))
     x = d / np.linalg.norm(d, axis=1)[:, None] * rng.uniform(2.0, 12.0, 50)[:, None]
@@ -271,7 +272,11 @@ def test_pair_sums_are_the_sums_of_the_pair_moments_and_virials(mechanism, rng):
         if correction:
             moment = moment - pair_moment(x, mechanism=mechanism, far_field=True)
             virial = virial - np.einsum("ki,kj->kij", x, pair_force(x, far_field=True))
-        got = pair_sums(x, mechanism, correction)
+        r = np.linalg.norm(x, axis=1)
+        f = np.concatenate([stress_functions(r, mechanism), force_functions(r)])
+        if correction:
+            f = f - np.concatenate([stress_functions(r, mechanism, True), force_functions(r, True)])
+        got = pair_function_sums(x, f)
         for g, terms in zip(got, (moment, virial), strict=True):
             atol = 1e-12 * np.max(np.sum(np.abs(terms), axis=0))
             np.testing.assert_allclose(g, terms.sum(axis=0), rtol=0, atol=atol)

@@ -34,6 +34,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import math
 import os
 import struct
 from pathlib import Path
@@ -51,6 +52,7 @@ from dipsim.contact_log import (
     sparse_histogram,
 )
 from dipsim.errors import InputError
+from dipsim.particle_stress import MOMENT_CONTRIBUTIONS
 from dipsim.periodic_box import wrap, wrap_with_images
 from dipsim.records import FrameData, Trajectory
 
@@ -73,12 +75,13 @@ FILE_LAYER = 2  # the gsd file-layer (major) version whose header and index the 
 
 
 _EVENT_CHUNKS = ("onset", "end")
-_STRESS_SIZE = 27  # particle_stress: particle_stress.MOMENT_CONTRIBUTIONS x 3 x 3
+_STRESS_SHAPE = (len(MOMENT_CONTRIBUTIONS), 3, 3)  # particle_stress per frame
+_STRESS_SIZE = math.prod(_STRESS_SHAPE)
 # per-frame logs of later schemas: (name, first schema, shape per frame)
 _OPTIONAL_LOGS = (
     ("displacement_sq", 2, (3,)),
     ("contact_moment", 3, (3, 3)),
-    ("particle_stress", 4, (3, 3, 3)),
+    ("particle_stress", 4, _STRESS_SHAPE),
 )
 
 

@@ -51,14 +51,9 @@ def plot_contributions(stress: dict, ax):
     from dipsim.plotting import plot_stress_contributions
 
     rows = {c: st for c, st in stress.items() if st}
-
-    def columns(st, value, error):
-        diagonal = [(value(st)[a, a], error(st)[a, a]) for a in range(3)]
-        return [
-            *diagonal,
-            (st.normal_stress_difference, st.normal_stress_difference_error),
-            (st.pressure, st.pressure_error),
-        ]
-
-    cells = np.array([columns(st, lambda s: s.mean, lambda s: s.error) for st in rows.values()])
-    return plot_stress_contributions(ax, list(rows), cells[..., 0], cells[..., 1])
+    values = [[*np.diag(st.mean), st.normal_stress_difference, st.pressure] for st in rows.values()]
+    errors = [
+        [*np.diag(st.error), st.normal_stress_difference_error, st.pressure_error]
+        for st in rows.values()
+    ]
+    return plot_stress_contributions(ax, list(rows), values, errors)

@@ -215,7 +215,7 @@ def _structure_factor_sum(x, L, m_index, weights, out):
             re += pr * cr - pi_ * ci
             im += pr * ci + pi_ * cr
         power = re * re + im * im
-        for c in range(out.shape[0]):
+        for c in range(weights.shape[1]):
             out[c] += weights[q, c] * power
 
 
@@ -317,10 +317,9 @@ class MomentSumPlan:
         p = self.parameters
         self._modes = half_space_modes(p.m_max)
         k = 2.0 * math.pi / self.box_length * self._modes
-        # both halves of k-space and 1/V; nothing for the real-space-only DEP moments
-        weights = 2.0 / self.box_length**3 * fourier_multipliers(k, p.xi)
+        # both halves of k-space and 1/V (the first 22 entries: no real-space-only DEP moments)
         self._weights = np.ascontiguousarray(
-            np.concatenate([weights, np.zeros((len(k), _SIZE - weights.shape[1]))], axis=1)
+            2.0 / self.box_length**3 * fourier_multipliers(k, p.xi)
         )
         self._self = np.zeros(_SIZE)
         self._self[2] = self.n_particles * 2.0 * p.xi**3 / (3.0 * _SQRT_PI)

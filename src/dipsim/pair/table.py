@@ -426,18 +426,6 @@ def pair_function_sums(separation, functions) -> np.ndarray:
     return out
 
 
-def pair_sums(separation, mechanism: str = "dip", correction: bool = False) -> np.ndarray:
-    """`pair_function_sums` of the table's functions of `mechanism` at the separations (K, 3):
-    the sums of `pair_moment` (e = z) and of x (x) `pair_force`; correction=True: of the exact
-    minus the far-field ones (what the near-field pairs add to the far field)."""
-    x = np.asarray(separation, dtype=np.float64).reshape(-1, 3)
-    r = _check_r(np.sqrt(np.einsum("ki,ki->k", x, x)))
-    f = np.concatenate([stress_functions(r, mechanism), force_functions(r)])
-    if correction:
-        f = f - np.concatenate([stress_functions(r, mechanism, True), force_functions(r, True)])
-    return pair_function_sums(x, f)
-
-
 PAIR_SEPARATIONS = (2.01, 2.05, 2.1, 2.2, 2.5, 3.0)  # units a: the curves of paper Fig. 10a
 
 
