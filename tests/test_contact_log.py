@@ -101,6 +101,28 @@ def test_pieces_and_a_restored_state_give_the_same_log(rng, cuts):
         np.testing.assert_array_equal(np.sort(got.theta), np.sort(want.theta))
 
 
+def test_a_state_in_any_order_gives_the_same_log(rng):
+    """The tracker searches its carried-over contacts as a sorted array: a state written in
+    another order (shuffled here, its theta and R with it) must give the same events."""
+    s, i, j, theta, R = _records(rng, 40)
+    first = ContactTracker(N)
+    first.add(20, s[s <= 20], i[s <= 20], j[s <= 20], theta[s <= 20], R[s <= 20])
+    state = first.state()
+    assert len(state["contact_state_pairs"]) > 2
+    shuffled = dict(state)
+    order = rng.permutation(len(state["contact_state_pairs"]))
+    for key in ("contact_state_pairs", "contact_state_theta", "contact_state_R"):
+        shuffled[key] = state[key][order]
+    late = s > 20
+    want = ContactTracker(N, state).add(40, s[late], i[late], j[late], theta[late], R[late])
+    got = ContactTracker(N, shuffled).add(40, s[late], i[late], j[late], theta[late], R[late])
+    for kind in ("onsets", "ends"):
+        a, b = getattr(got, kind), getattr(want, kind)
+        assert _triples(a) == _triples(b)
+        np.testing.assert_array_equal(a.theta, b.theta)
+        np.testing.assert_array_equal(a.R, b.R)
+
+
 def test_records_outside_the_steps_are_refused():
     tracker = ContactTracker(N)
     tracker.step = 10

@@ -8,6 +8,7 @@ import pytest
 
 from dipsim.far_field.kernels import fourier
 from dipsim.far_field.mesh import (
+    SINGLE_FFT_ERROR,
     FourierMesh,
     _fold,
     _hermitian_pair,
@@ -212,7 +213,31 @@ def test_velocity_sum_vanishes_to_round_off(rng):
     assert np.abs(u.sum(axis=0)).max() < 1e-13 * len(u) * np.abs(u).max()
 
 
-def test_results_do_not_depend_on_the_thread_count(rng):
+@pytest.mark.parametrize(("n", "phi", "tol"), [(200, 0.3, 1e-4), (1000, 0.59, 1e-3)])
+def test_single_precision_ffts_round_off_as_modelled(n, phi, tol, rng):
+    """The FFTs in single precision against double: the rms difference per particle is at
+    most SINGLE_FFT_ERROR times the Fourier part's rms (the model the budget uses) and above a
+    tenth of it (so it really ran in single precision: double differs by ~1e-16); the velocity
+    sum still vanishes to double round-off (its mean is taken out)."""
+    L = box_side(n, phi)
+    p = far_field_parameters(n, L, "dip", tol)
+    x = rng.uniform(0, L, (n, 3))
+    args = (L, p.xi, p.q, p.c, p.m_max, p.window_width, p.window_beta)
+    double = FourierMesh(*args, precision="double").evaluate(x)
+    single = FourierMesh(*args, precision="single").evaluate(x)
+    rms = np.sqrt(np.mean(np.sum((single - double) ** 2, axis=1)))
+    model = SINGLE_FFT_ERROR * fourier_part_rms(n, L, p.xi, p.m_max, p.q, p.c)
+    assert model / 10 < rms <= model
+    assert np.abs(single.sum(axis=0)).max() < 1e-14 * n * np.abs(single).max()
+
+
+def test_an_unknown_precision_is_refused():
+    with pytest.raises(ValueError, match="precision"):
+        FourierMesh(10.0, 1.0, 1.125, -0.75, 6, *mesh_window(1e-6), precision="half")
+
+
+@pytest.mark.parametrize("precision", ["double", "single"])
+def test_results_do_not_depend_on_the_thread_count(precision, rng):
     """Bitwise: a run resumed with another thread count must continue the same trajectory
     (fixed spreading chunks, one fixed operation sequence per particle)."""
     import numba
@@ -220,8 +245,9 @@ def test_results_do_not_depend_on_the_thread_count(rng):
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("numba has one thread on this machine: no second count to compare")
     x = rng.uniform(0, 15.0, (500, 3))
-    u1 = FourierMesh(15.0, 0.7, 1.125, -0.75, 12, *mesh_window(1e-6), nthreads=1).evaluate(x)
+    args = (15.0, 0.7, 1.125, -0.75, 12, *mesh_window(1e-6))
+    u1 = FourierMesh(*args, nthreads=1, precision=precision).evaluate(x)
     assert numba.get_num_threads() == 1
-    u2 = FourierMesh(15.0, 0.7, 1.125, -0.75, 12, *mesh_window(1e-6), nthreads=2).evaluate(x)
+    u2 = FourierMesh(*args, nthreads=2, precision=precision).evaluate(x)
     assert numba.get_num_threads() == 2  # the comparison really was of two thread counts
     assert np.array_equal(u1, u2)

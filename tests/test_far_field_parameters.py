@@ -120,6 +120,25 @@ def test_each_modelled_part_fits_its_share(n, phi, mechanism, tol):
     p = far_field_parameters(n, box_side(n, phi), mechanism, tol)
     e, b = predicted_errors(p), p.budget
     assert e["real"] <= b.real and e["fourier"] <= b.fourier and e["window"] <= b.window
+    assert e["rounding"] <= b.rounding
+
+
+TOLS = (1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 1e-7)
+
+
+@pytest.mark.parametrize(("n", "phi"), [(200, 0.05), (1000, 0.59), (20000, 0.45)])
+def test_single_precision_ffts_where_their_round_off_fits(n, phi):
+    """Single precision at the study's tol and looser (its modelled round-off, 1.5 float32 eps
+    of the Fourier part's rms, ~0.03-0.06 tol at 1e-4, fits the rounding share), double
+    where it would not (1e-5: the round-off would be ~0.3-0.6 tol against a share of 0.09);
+    never single at a tighter tol than double."""
+    L = box_side(n, phi)
+    precision = {tol: far_field_parameters(n, L, "dip", tol).fft_precision for tol in TOLS}
+    assert precision[1e-3] == precision[1e-4] == "single"
+    assert precision[1e-5] == precision[1e-6] == "double"
+    single = [tol for tol in TOLS if precision[tol] == "single"]
+    double = [tol for tol in TOLS if precision[tol] == "double"]
+    assert min(single) > max(double)
 
 
 @pytest.mark.parametrize("r_cut", [4.5, 6.0, 9.0])

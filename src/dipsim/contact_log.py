@@ -176,6 +176,15 @@ class ContactLog:
         return np.diff(np.concatenate([[0], np.cumsum(below)])[self.offsets()])
 
 
+def _in_sorted(query: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """query[k] in values, for values sorted ascending (np.isin's answer; a binary search, ~10x
+    faster than np.isin on the ~10^4 keys of ten dense steps)."""
+    if len(values) == 0:
+        return np.zeros(len(query), bool)
+    at = np.minimum(np.searchsorted(values, query), len(values) - 1)
+    return values[at] == query
+
+
 @dataclass(frozen=True)
 class TrackedSteps:
     """What :meth:`ContactTracker.add` made of some steps: the contacts per step, the sparse
@@ -197,6 +206,8 @@ class ContactTracker:
         self._pairs = np.asarray(state.get("contact_state_pairs", np.empty(0, np.int64)), np.int64)
         self._theta = np.asarray(state.get("contact_state_theta", np.empty(0)), np.float64)
         self._R = np.asarray(state.get("contact_state_R", np.empty(0)), np.float64)
+        order = np.argsort(self._pairs, kind="stable")  # `add` keeps them sorted
+        self._pairs, self._theta, self._R = self._pairs[order], self._theta[order], self._R[order]
 
     def state(self) -> dict[str, np.ndarray]:
         """The last step and its contacts: all a later ``ContactTracker`` needs to go on."""
@@ -220,12 +231,13 @@ class ContactTracker:
         nn = n * n
         key, first = np.unique((step - s0) * nn + pair, return_index=True)
         theta_k, R_k = np.asarray(theta, np.float64)[first], np.asarray(R, np.float64)[first]
-        # the previous step's contacts at offset 0, then these (offsets 1 .. S), all sorted
+        # the previous step's contacts at offset 0 (sorted, < nn), then these (offsets
+        # 1 .. S, sorted by np.unique): all sorted, as `_in_sorted` needs
         every = np.concatenate([self._pairs, key])
         thetas, Rs = np.concatenate([self._theta, theta_k]), np.concatenate([self._R, R_k])
         offset, pairs = every // nn, every % nn
-        before = np.isin(every - nn, every)  # in contact at the step before
-        after = np.isin(every + nn, every)
+        before = _in_sorted(every - nn, every)  # in contact at the step before
+        after = _in_sorted(every + nn, every)
         new = (offset > 0) & ~before
         over = (offset < S) & ~after  # the last step's contacts may go on
         count = np.bincount(key // nn, minlength=S + 1)[1:].astype(np.int64)

@@ -16,6 +16,13 @@ Comput. 41, C479 (2019)), with the Ewald sum's own structure used to shrink the 
    interpolated back to the particles with the same window (so spreading and interpolation
    are adjoint: the velocity sum is sum_k M(k) |S~(k)|^2 = 0 to round-off, M being odd).
 
+The FFTs and the spectrum run in single precision where the accuracy budget allows it
+(`FFT_PRECISIONS`; chosen by `far_field.parameters`): 1.5x faster transforms (pocketfft, 32^3:
+0.71 against 1.09 ms for the three) and half their memory, for a round-off of
+``SINGLE_FFT_ERROR`` of the Fourier part's rms. Spreading, window weights and interpolation stay
+in double precision; the mean of the interpolated velocities (zero exactly, M being odd) is
+taken out, so the velocity sum still vanishes to double round-off.
+
 phi_hat is the window's Fourier transform (Gauss-Legendre quadrature). A general NUFFT must be
 accurate for every mode and so needs an upsampled grid (P >= 1.25 (2 m_max + 1)); here the
 multiplier M(k) decays like exp(-k^2 / 4 xi^2), so aliasing into modes near m_max is damped by
@@ -313,6 +320,16 @@ def _interpolate(start, weights, n, m, pad, w, fields, out):
 
 _FFT_THREADS_MIN = 64
 
+# Precisions of the FFTs and the spectrum: their real and complex dtypes.
+FFT_PRECISIONS = {
+    "double": (np.float64, np.complex128),
+    "single": (np.float32, np.complex64),
+}
+# rms velocity error of single-precision FFTs per unit rms of the Fourier part: measured 0.26-0.9
+# float32 eps (N = 200-10^4, phi 0.1-0.59, grids 24-80, against double precision;
+# tests/test_far_field_mesh.py), modelled as 1.5 eps.
+SINGLE_FFT_ERROR = 1.5 * float(np.finfo(np.float32).eps)
+
 # Spreading chunks: fixed, so results are bitwise the same for any number of threads (up to
 # this many threads share the spreading; each chunk has its own padded grid).
 SPREAD_CHUNKS = 4
@@ -323,8 +340,9 @@ class FourierMesh:
 
     xi: Ewald splitting parameter; (q, c): kernel strengths (`far_field.parameters.strengths`);
     m_max: largest mode index kept per axis; (w, beta): the window (`window`); nthreads:
-    threads for the window work and the FFTs (results do not depend on it). Memory: about
-    SPREAD_CHUNKS + 9 grids of P^3 doubles (P = grid_size)."""
+    threads for the window work and the FFTs (results do not depend on it); precision: of the
+    FFTs and the spectrum (`FFT_PRECISIONS`). Memory: about SPREAD_CHUNKS + 9 grids of P^3
+    doubles (P = grid_size; 5 of them halved in single precision)."""
 
     def __init__(
         self,
@@ -336,7 +354,12 @@ class FourierMesh:
         w: int,
         beta: float,
         nthreads: int = 1,
+        precision: str = "double",
     ):
+        if precision not in FFT_PRECISIONS:
+            raise ValueError(f"precision: {precision!r} is not one of {', '.join(FFT_PRECISIONS)}")
+        self.precision = precision
+        real, complex_ = FFT_PRECISIONS[precision]
         self.L = float(L)
         self.m_max = int(m_max)
         self.nthreads = int(nthreads)
@@ -353,12 +376,13 @@ class FourierMesh:
         deconvolve = inv[:, None, None] * inv[None, :, None] * inv[None, None, : n // 2 + 1]
         scale = np.where(keep, deconvolve, 0.0) * n**3 / self.L**3  # irfftn carries 1/n^3
         mult = fourier(k, xi, q, c)  # (n, n, n/2 + 1, 3), purely imaginary
-        self._mult = [np.ascontiguousarray(mult[..., d] * scale) for d in range(3)]
-        self._product = np.empty(self._mult[0].shape, np.complex128)
-        self._full = np.empty((n, n, n), np.complex128)
+        self._mult = [np.ascontiguousarray(mult[..., d] * scale, complex_) for d in range(3)]
+        self._product = np.empty(self._mult[0].shape, complex_)
+        self._full = np.empty((n, n, n), complex_)
         m = n + 2 * self._pad + self.w  # padded length of axis 2
         self._grids = np.empty((SPREAD_CHUNKS, n, n, m))
-        self._folded = np.empty((n, n, n))
+        self._folded = np.empty((n, n, n))  # the chunks are added in double precision
+        self._density = self._folded if real is np.float64 else np.empty((n, n, n), real)
         self._fields = np.empty((n, n, m, 3))
         self._coef = window_polynomials(self.w, self.beta, padded_width(self.w))
 
@@ -376,7 +400,9 @@ class FourierMesh:
         _window_weights(g, self._coef, w, start, weights)
         _spread(start, weights, n, m, pad, w, self._grids.reshape(SPREAD_CHUNKS, -1))
         _fold(self._grids, n, pad, self._folded)
-        spectrum = scipy.fft.rfftn(self._folded, workers=self._fft_workers)
+        if self._density is not self._folded:
+            np.copyto(self._density, self._folded)  # rounded to the FFTs' precision
+        spectrum = scipy.fft.rfftn(self._density, workers=self._fft_workers)
         # u_0 + i u_1 from one complex FFT of the full spectrum F_0 + i F_1 (u_0, u_1 real)
         _hermitian_pair(spectrum, self._mult[0], self._mult[1], self._full)
         pair = scipy.fft.ifftn(self._full, workers=self._fft_workers, overwrite_x=True)
@@ -386,6 +412,8 @@ class FourierMesh:
         _pad_fields(pair.real, pair.imag, u2, pad, self._fields)
         u = np.empty((g.shape[0], 3))
         _interpolate(start, weights, n, m, pad, w, self._fields.reshape(-1), u)
+        if self.precision != "double":  # the sum is zero exactly: take out the FFTs' round-off
+            u -= u.mean(axis=0)
         out = np.empty_like(u)
         out[order] = u
         return out

@@ -14,7 +14,9 @@ rho = n / L^3 (Kolafa & Perram, Mol. Simul. 9, 351 (1992); Deserno & Holm, J. Ch
 - Fourier space: d_F^2 = (n / V^2) sum_(k outside the mesh's modes) |M(k)|^2 (`fourier_rms`);
 - window (`mesh.window_error`): the window's own error, a fraction of the Fourier part's rms
   d_M (`fourier_part_rms`), plus the aliases of the modes at the grid's Nyquist frequency,
-  ``_EDGE_ALIAS`` times their truncation rms.
+  ``_EDGE_ALIAS`` times their truncation rms;
+- rounding: single-precision FFTs add `mesh.SINGLE_FFT_ERROR` d_M (double precision: none
+  modelled, ~1e-16).
 
 A part's largest error over the 3 n components is modelled as ``_PEAK`` sqrt(2 ln 3n) times its
 rms, in units of the free pair's velocity at contact (`velocity_scale`).
@@ -31,7 +33,7 @@ import numpy as np
 from dipsim.cell_list import check_box
 from dipsim.errors import InputError
 from dipsim.far_field.kernels import fourier, real_space
-from dipsim.far_field.mesh import fft_size, grid_size, window, window_error
+from dipsim.far_field.mesh import SINGLE_FFT_ERROR, fft_size, grid_size, window, window_error
 from dipsim.far_field.real_space import choose_cells, kernel_degree
 from dipsim.mechanisms import check_mechanism, lambda4_strength, stokes_dipole_strength
 
@@ -60,11 +62,12 @@ class ErrorBudget:
     real: float  # truncation of the real-space sum at r_cut
     window: float  # the mesh's spreading and interpolation window
     kernel: float  # the polynomial erfcx/exp of the real-space kernel
+    rounding: float  # single-precision FFTs, where their round-off fits (else double)
     reasons: str
 
 
-# Why each share is what it is. The parts add to 0.91 tol; tests/test_far_field_plan.py holds
-# the total to tol against the direct Ewald sum.
+# Why each share is what it is. The parts add to tol; tests/test_far_field_plan.py holds the
+# total to tol against the direct Ewald sum.
 BUDGET_REASONS = (
     "Real-space truncation 0.3 tol: its model (the kernel's squared tail times the number "
     "density) put the largest error at 1-4 times the measured one.",
@@ -74,6 +77,9 @@ BUDGET_REASONS = (
     "within 0.7-1 of its model; the three shares add to 0.9 tol.",
     "Kernel tol/100: the degree-9 polynomials (~1e-10 of the local kernel) are used where that "
     "leaves a factor 10 to spare, the degree-12 ones (round-off) below.",
+    "Rounding 0.09 tol, the rest: the mesh's FFTs run in single precision where their modelled "
+    "round-off (1.5 float32 eps of the Fourier part's rms; 0.26-0.9 eps measured) fits it, in "
+    "double precision elsewhere (tol below ~5e-5).",
 )
 _SHARE = 0.3
 
@@ -87,6 +93,7 @@ def error_budget(tol: float) -> ErrorBudget:
         real=_SHARE * tol,
         window=_SHARE * tol,
         kernel=tol / 100,
+        rounding=0.09 * tol,
         reasons=" ".join(BUDGET_REASONS),
     )
 
@@ -274,7 +281,8 @@ class FarFieldParameters:
     per axis (s_fourier = k_max / 2 xi, k_max = 2 pi m_max / L); grid: mesh points per axis;
     window_width (grid points) and window_beta: the exponential-of-semicircle window;
     kernel_degree: of the real-space kernel polynomials; cells: cell-list cells per side (0: all
-    pairs); q, c: kernel strengths; budget: how tol was shared out."""
+    pairs); fft_precision: of the mesh's FFTs (`mesh.FFT_PRECISIONS`); q, c: kernel strengths;
+    budget: how tol was shared out."""
 
     n: int
     box_length: float
@@ -292,6 +300,7 @@ class FarFieldParameters:
     window_beta: float
     kernel_degree: int
     cells: int
+    fft_precision: str
     budget: ErrorBudget
 
     def as_dict(self) -> dict:
@@ -301,7 +310,8 @@ class FarFieldParameters:
 
 def predicted_errors(p: FarFieldParameters) -> dict:
     """The models' largest error of each part of the budget, relative to max |u| (fourier: the
-    truncation and the aliases at the grid's edge; kernel: its budget)."""
+    truncation and the aliases at the grid's edge; kernel: its budget; rounding: of
+    single-precision FFTs, 0 in double precision)."""
     scale = peak(p.n, p.q, p.c)
     L = p.box_length
     part = fourier_part_rms(p.n, L, p.xi, p.m_max, p.q, p.c)
@@ -311,6 +321,7 @@ def predicted_errors(p: FarFieldParameters) -> dict:
         "fourier": scale * (fourier_rms(p.n, L, p.xi, p.m_max, p.q, p.c) + _EDGE_ALIAS * edge),
         "window": scale * window_error(p.window_width) * part,
         "kernel": p.budget.kernel,
+        "rounding": scale * SINGLE_FFT_ERROR * part if p.fft_precision == "single" else 0.0,
     }
 
 
@@ -332,6 +343,9 @@ def far_field_parameters(
         raise InputError(f"r_cut: must lie in (0, L/2] = (0, {L / 2}], got {r_cut}")
     best = cheapest(n_, L, q, c, budget, None if r_cut is None else float(r_cut))
     w, beta = best.w, best.beta
+    rounding = (
+        peak(n_, q, c) * SINGLE_FFT_ERROR * fourier_part_rms(n_, L, best.xi, best.m_max, q, c)
+    )
     return FarFieldParameters(
         n=n_,
         box_length=L,
@@ -349,5 +363,6 @@ def far_field_parameters(
         window_beta=beta,
         kernel_degree=kernel_degree(budget.kernel),
         cells=choose_cells(n_, L, best.r_cut),
+        fft_precision="single" if rounding <= budget.rounding else "double",
         budget=budget,
     )

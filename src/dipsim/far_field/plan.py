@@ -132,7 +132,8 @@ class FarFieldPlan:
         self._real = RealSpaceSum(p.n, *args, cells=p.cells)
         window = (p.window_width, p.window_beta)
         mesh_threads = self.nthreads - self._helpers
-        self.mesh = FourierMesh(p.box_length, p.xi, p.q, p.c, p.m_max, *window, mesh_threads)
+        self.mesh = FourierMesh(p.box_length, p.xi, p.q, p.c, p.m_max, *window, mesh_threads,
+                                p.fft_precision)  # fmt: skip
 
     def __enter__(self):
         return self
