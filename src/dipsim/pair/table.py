@@ -137,42 +137,65 @@ def _evaluate_splines(r, breaks, coef, lookup, cell, powers, r_min, out):
             v = coef[0, i, c]
             for q in range(1, degree + 1):
                 v = v * ds + coef[q, i, c]
-            out[c, j] = v * (inv2 if powers[c] == 2 else inv2 * inv2)
+            p = powers[c]  # the powers used (`_POWERS`, `_STRESS_POWERS`) without pow()
+            if p == 2:
+                v *= inv2
+            elif p == 4:
+                v *= inv2 * inv2
+            elif p == 3:
+                v *= inv2 / rr
+            elif p == 6:
+                v *= inv2 * inv2 * inv2
+            elif p != 0:
+                v *= rr ** -float(p)
+            out[c, j] = v
+
+
+class PiecewiseSplines:
+    """Quintic splines in s = log(r - 2) of r^p f for k functions f tabulated at nodes r, as
+    piecewise polynomials (numba, `_evaluate_splines`); r < r[0] takes the first node's values,
+    and beyond r[-1] the last polynomial goes on (the callers switch to the far field)."""
+
+    def __init__(self, r, values, powers):
+        r = np.asarray(r, dtype=float)
+        self.r_min, self.r_max = float(r[0]), float(r[-1])
+        self._powers = np.array(powers, dtype=np.int64)
+        s = np.log(r - 2.0)
+        spline = make_interp_spline(s, values * r[:, None] ** self._powers, SPLINE_DEGREE)
+        cols = [PPoly.from_spline((spline.t, spline.c[:, k], spline.k)) for k in range(len(powers))]
+        x = cols[0].x
+        c = np.stack([p.c for p in cols], -1)  # (degree + 1, intervals, k)
+        # keep the intervals of positive length inside the table
+        keep = (np.diff(x) > 0) & (x[:-1] >= s[0]) & (x[1:] <= s[-1])
+        breaks = np.append(x[:-1][keep], s[-1])
+        cell = float(np.min(np.diff(breaks)))
+        edges = breaks[0] + cell * np.arange(int(np.ceil((breaks[-1] - breaks[0]) / cell)))
+        lookup = np.clip(np.searchsorted(breaks, edges, side="right") - 1, 0, len(breaks) - 2)
+        self._pieces = (breaks, np.ascontiguousarray(c[:, keep, :]), lookup, cell)
+
+    def evaluate(self, r: np.ndarray) -> np.ndarray:
+        """(k, n) values at separations r (1-d; r < r_min clamped, no far-field switch)."""
+        r = np.ascontiguousarray(r, dtype=float)
+        out = np.empty((self._powers.size, r.size))
+        breaks, coef, lookup, cell = self._pieces
+        _evaluate_splines(r, breaks, coef, lookup, cell, self._powers, self.r_min, out)
+        return out
 
 
 class PairInterpolant:
-    """Quintic splines in s = log(r - 2) of the scaled pair functions of one table."""
+    """Quintic splines in s = log(r - 2) of the scaled pair functions of one table
+    (`PiecewiseSplines`, r^-p scaled out as `_POWERS`)."""
 
     def __init__(self, table: dict):
         self.r = np.asarray(table["r"], dtype=float)
         self.r_min, self.r_max = float(self.r[0]), float(self.r[-1])
-        s = np.log(self.r - 2.0)
         values = {"icep": table["icep"], "dep": table["dep"]}
         values["dip"] = values["icep"] + values["dep"]
-        self._powers = {m: np.array(p, dtype=np.int64) for m, p in _POWERS.items()}
-        self._pieces = {}
-        for m in MECHANISMS:
-            spline = make_interp_spline(
-                s, values[m] * self.r[:, None] ** self._powers[m], SPLINE_DEGREE
-            )
-            cols = [PPoly.from_spline((spline.t, spline.c[:, k], spline.k)) for k in range(3)]
-            x = cols[0].x
-            c = np.stack([p.c for p in cols], -1)  # (degree + 1, intervals, 3)
-            # keep the intervals of positive length inside the table
-            keep = (np.diff(x) > 0) & (x[:-1] >= s[0]) & (x[1:] <= s[-1])
-            breaks = np.append(x[:-1][keep], s[-1])
-            cell = float(np.min(np.diff(breaks)))
-            edges = breaks[0] + cell * np.arange(int(np.ceil((breaks[-1] - breaks[0]) / cell)))
-            lookup = np.clip(np.searchsorted(breaks, edges, side="right") - 1, 0, len(breaks) - 2)
-            self._pieces[m] = (breaks, np.ascontiguousarray(c[:, keep, :]), lookup, cell)
+        self._splines = {m: PiecewiseSplines(self.r, values[m], _POWERS[m]) for m in MECHANISMS}
 
     def evaluate(self, r: np.ndarray, mechanism: str) -> np.ndarray:
         """(3, n) values at separations r (1-d; r < R_MIN clamped, no far-field switch)."""
-        r = np.ascontiguousarray(r, dtype=float)
-        out = np.empty((3, r.size))
-        breaks, coef, lookup, cell = self._pieces[mechanism]
-        _evaluate_splines(r, breaks, coef, lookup, cell, self._powers[mechanism], self.r_min, out)
-        return out
+        return self._splines[mechanism].evaluate(r)
 
     def __call__(self, r, mechanism: str) -> np.ndarray:
         """(n, 3) values at table-range separations r (1-d)."""
@@ -233,26 +256,21 @@ _STRESS_KEYS = ("stress_icep", "stress_dep", "stress_functions", "force_xz")
 
 
 class _ScaledSplines:
-    """Quintic splines in s = log(r - 2) of r^p f for k functions f tabulated at nodes r;
-    r < r[0] takes the first node's values, r > r[-1] the far field far(r) -> (k, n)."""
+    """`PiecewiseSplines` of k functions with the far field far(r) -> (k, n) beyond the last
+    node."""
 
     def __init__(self, r, values, powers, far):
-        self.r_min, self.r_max = float(r[0]), float(r[-1])
-        self._powers = np.asarray(powers, dtype=float)
-        self._spline = make_interp_spline(
-            np.log(r - 2.0), values * r[:, None] ** self._powers, SPLINE_DEGREE
-        )
+        self._splines = PiecewiseSplines(r, values, powers)
         self._far = far
 
     def __call__(self, r) -> np.ndarray:
         r = np.asarray(r, dtype=float)
         flat = r.ravel()
-        out = np.empty((self._powers.size, flat.size))
-        far = flat > self.r_max
-        near = np.clip(flat[~far], self.r_min, None)
-        out[:, ~far] = self._spline(np.log(near - 2.0)).T * near[None, :] ** -self._powers[:, None]
-        out[:, far] = self._far(flat[far])
-        return out.reshape((self._powers.size,) + r.shape)
+        out = self._splines.evaluate(flat)
+        far = flat > self._splines.r_max
+        if far.any():
+            out[:, far] = self._far(flat[far])
+        return out.reshape(out.shape[:1] + r.shape)
 
 
 class StressInterpolant:
