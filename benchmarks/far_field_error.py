@@ -8,15 +8,17 @@ diameter 2a). Errors relative to max |u_ref| (docs/model.md §4). Reference: the
 Parts, each alone (N <= 2000): "real" the real-space truncation (exact kernel cut at r_cut
 against cut at 6.5/xi), "four" the Fourier truncation (the exact sum over the mesh's modes
 |m_i| <= m_max against all modes to |k| = 13 xi), "win" the window (the mesh against the exact
-sum over its modes), "kern" the kernel polynomials (the real-space sum against the exact
-kernel at the same cut). "pred" the sum of the error models' predictions (parameters.py).
-"time": FarFieldPlan.evaluate, one thread, median. --cost: old (e4ea0b3) parameters against new
-ones, evaluation times measured in one process, interleaved.
+sum over its modes; with single-precision FFTs, "fft" s, their round-off too), "kern" the
+kernel polynomials (the real-space sum against the exact kernel at the same cut). "pred" the
+sum of the error models' predictions (parameters.py). "time": FarFieldPlan.evaluate, one
+thread, median. --cost: old (e4ea0b3) parameters (FFTs in double precision) against new ones,
+evaluation times measured in one process, interleaved.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
 import importlib.util
 import math
@@ -28,7 +30,12 @@ import time
 import numpy as np
 
 from dipsim.far_field.kernels import fourier
-from dipsim.far_field.parameters import far_field_parameters, predicted_errors, strengths
+from dipsim.far_field.parameters import (
+    FarFieldParameters,
+    far_field_parameters,
+    predicted_errors,
+    strengths,
+)
 from dipsim.far_field.plan import FarFieldPlan, _direct_real, direct_velocities, half_space_modes
 from dipsim.packing import random_packing
 from dipsim.periodic_box import wrap
@@ -129,7 +136,7 @@ def row(n, phi, mechanism, tol, parts=True, repeats=15):
     f = (lambda k: f"{e[k]:8.1e}") if e else (lambda k: f"{'-':>8}")
     print(
         f"{n:>6} {phi:>5} {mechanism:>4} {L:>6.2f} {tol:>7.0e} {p.r_cut:>6.2f} {p.xi:>6.3f}"
-        f" {p.grid:>4} {p.window_width:>3} {p.kernel_degree:>3}"
+        f" {p.grid:>4} {p.window_width:>3} {p.kernel_degree:>3} {p.fft_precision[0]:>4}"
         f" {f('real')} {f('four')} {f('win')} {f('kern')} {pred / tol:>6.2f}"
         f" {total:>8.1e} {total / tol:>6.3f} {t * 1e3:>7.2f} {ref_name}",
         flush=True,
@@ -139,7 +146,7 @@ def row(n, phi, mechanism, tol, parts=True, repeats=15):
 
 HEAD = (
     f"{'N':>6} {'phi':>5} {'mech':>4} {'L':>6} {'tol':>7} {'r_cut':>6} {'xi':>6} {'grid':>4}"
-    f" {'w':>3} {'deg':>3} {'real':>8} {'four':>8} {'win':>8} {'kern':>8} {'pred/t':>6}"
+    f" {'w':>3} {'deg':>3} {'fft':>4} {'real':>8} {'four':>8} {'win':>8} {'kern':>8} {'pred/t':>6}"
     f" {'err':>8} {'err/tol':>6} {'time ms':>7} ref"
 )
 
@@ -167,6 +174,12 @@ def old_parameters_module():
     return mod
 
 
+def _current(p):
+    """e4ea0b3's parameters as today's record: the same values, its FFTs in double precision."""
+    fields = {f.name: getattr(p, f.name) for f in dataclasses.fields(p)}
+    return FarFieldParameters(**fields, fft_precision="double")
+
+
 def cost(cases, repeats=15, rounds=3):
     """Evaluation time of the old and the new parameters, one thread, same process, same
     positions, interleaved in `rounds` rounds of `repeats`: medians of all, wall time and this
@@ -179,7 +192,8 @@ def cost(cases, repeats=15, rounds=3):
     )
     for n, phi, tol in cases:
         L, x = box_side(n, phi), packing(n, phi)
-        plans = [FarFieldPlan(m.far_field_parameters(n, L, "dip", tol)) for m in (old, new)]
+        plans = [FarFieldPlan(_current(old.far_field_parameters(n, L, "dip", tol)))]
+        plans.append(FarFieldPlan(new.far_field_parameters(n, L, "dip", tol)))
         wall, cpu = [[], []], [[], []]
         for _ in range(rounds):
             for i, plan in enumerate(plans):
