@@ -462,13 +462,21 @@ def test_points_a_concurrent_sweep_finished_are_not_counted_as_run(cluster, tmp_
             quiet=True,
         )
 
-    results = []
-    first = threading.Thread(target=lambda: results.append(sweep()))
+    results, errors = [], []
+
+    def first_sweep():
+        try:
+            results.append(sweep())
+        except Exception as err:  # a thread's exception is otherwise lost: show it below
+            errors.append(err)
+
+    first = threading.Thread(target=first_sweep)
     first.start()
     while not list(sweep_dir.glob(f"phi*/{CHECKPOINT}")):  # the first sweep is running
         time.sleep(0.05)
     results.append(sweep())
     first.join()
+    assert not errors and len(results) == 2, errors
     assert all(o.status in ("done", "skipped") for r in results for o in r.outcomes)
     assert sum(r.count("done") for r in results) == len(PHI)
 
