@@ -308,6 +308,12 @@ class FarFieldParameters:
         return asdict(self)
 
 
+def rounding_error(n: int, L: float, xi: float, m_max: int, q: float, c: float) -> float:
+    """Modelled largest error of single-precision FFTs, relative to max |u|: `peak` times
+    `mesh.SINGLE_FFT_ERROR` times the Fourier part's rms."""
+    return peak(n, q, c) * SINGLE_FFT_ERROR * fourier_part_rms(n, L, xi, m_max, q, c)
+
+
 def predicted_errors(p: FarFieldParameters) -> dict:
     """The models' largest error of each part of the budget, relative to max |u| (fourier: the
     truncation and the aliases at the grid's edge; kernel: its budget; rounding: of
@@ -321,7 +327,9 @@ def predicted_errors(p: FarFieldParameters) -> dict:
         "fourier": scale * (fourier_rms(p.n, L, p.xi, p.m_max, p.q, p.c) + _EDGE_ALIAS * edge),
         "window": scale * window_error(p.window_width) * part,
         "kernel": p.budget.kernel,
-        "rounding": scale * SINGLE_FFT_ERROR * part if p.fft_precision == "single" else 0.0,
+        "rounding": (
+            rounding_error(p.n, L, p.xi, p.m_max, p.q, p.c) if p.fft_precision == "single" else 0.0
+        ),
     }
 
 
@@ -343,9 +351,7 @@ def far_field_parameters(
         raise InputError(f"r_cut: must lie in (0, L/2] = (0, {L / 2}], got {r_cut}")
     best = cheapest(n_, L, q, c, budget, None if r_cut is None else float(r_cut))
     w, beta = best.w, best.beta
-    rounding = (
-        peak(n_, q, c) * SINGLE_FFT_ERROR * fourier_part_rms(n_, L, best.xi, best.m_max, q, c)
-    )
+    rounding = rounding_error(n_, L, best.xi, best.m_max, q, c)
     return FarFieldParameters(
         n=n_,
         box_length=L,
