@@ -65,8 +65,20 @@ def _triples(events: Contacts):
     return sorted(zip(events.step.tolist(), events.i.tolist(), events.j.tolist(), strict=True))
 
 
-def test_tracker_equals_the_brute_force_oracle(rng):
+def _as_excluded_volume_gives(records):
+    """One record per pair and step, i < j, in (step, i, j) order: what the excluded volume
+    hands over (the tracker takes them without sorting)."""
+    s, i, j, theta, R = records
+    key = s * N * N + np.minimum(i, j) * N + np.maximum(i, j)
+    _, first = np.unique(key, return_index=True)  # in key order, the first record of each
+    return s[first], np.minimum(i, j)[first], np.maximum(i, j)[first], theta[first], R[first]
+
+
+@pytest.mark.parametrize("order", ["any", "excluded volume"])
+def test_tracker_equals_the_brute_force_oracle(rng, order):
     records = _records(rng, 60)
+    if order == "excluded volume":
+        records = _as_excluded_volume_gives(records)
     t = ContactTracker(N).add(60, *records[:3], *records[3:])
     count, bins, onsets, ends, steps = _brute(records, 60)
     np.testing.assert_array_equal(t.count, count)

@@ -185,3 +185,21 @@ def test_overlapping_pair_moves_as_at_the_end_of_the_table():
     assert np.all(np.isfinite(u[1.95]))
     # the periodic images of the far field differ by O(0.05 / L^3) between the two
     np.testing.assert_allclose(u[1.95], u[2.001], rtol=1e-3, atol=1e-6)
+
+
+@pytest.mark.parametrize("r", [100.0, 130.0])
+def test_near_field_beyond_the_table_is_zero(r):
+    """A cut-off past the table's end (R_MAX = 120, in a box of 300): below R_MAX the
+    correction of an isolated pair is the table's minus the far field, beyond it zero (the
+    exact functions are the far field there)."""
+    from dipsim.pair.table import R_MAX
+
+    L = 300.0
+    x, d = _pair(r, 0.4, L)
+    u = NearField(L, "dip", 140.0)(x)
+    want = near_field_correction((x[0] - x[1])[None], "dip")[0] if r <= R_MAX else np.zeros(3)
+    # atol: the pair sum and the reference round differently, ~1e-16 of the far-field size r^-2
+    np.testing.assert_allclose(u[0], want, rtol=0, atol=1e-15 / r**2)
+    np.testing.assert_array_equal(u[1], -u[0])
+    if r <= R_MAX:
+        assert np.abs(want).max() > 1e-12  # the table's correction is not zero here

@@ -39,9 +39,15 @@ CONTACT_DTYPES = (np.int64, np.uint32, np.uint32, np.float64, np.float64)
 
 
 def angle_bin(theta: np.ndarray) -> np.ndarray:
-    """The class k of each angle: ANGLE_EDGES[k] <= theta < ANGLE_EDGES[k + 1] (pi/2: the last)."""
-    k = np.searchsorted(ANGLE_EDGES, np.asarray(theta, np.float64), side="right") - 1
-    return np.clip(k, 0, ANGLE_BINS - 1).astype(np.uint8)
+    """The class k of each angle: ANGLE_EDGES[k] <= theta < ANGLE_EDGES[k + 1] (pi/2: the last).
+    k from theta / ANGLE_BIN, then set against the edges themselves (the quotient may round
+    across an edge): the bisection's answer, ~6x faster."""
+    theta = np.asarray(theta, np.float64)
+    k = np.clip(np.floor(theta * (1.0 / ANGLE_BIN)), 0, ANGLE_BINS - 1)
+    k = np.nan_to_num(k, nan=ANGLE_BINS - 1).astype(np.int64)  # NaN sorts last, as bisected
+    k -= (theta < ANGLE_EDGES[k]) & (k > 0)
+    k += (theta >= ANGLE_EDGES[k + 1]) & (k < ANGLE_BINS - 1)
+    return k.astype(np.uint8)
 
 
 def bin_of_threshold(theta_c: float) -> int | None:
@@ -229,7 +235,11 @@ class ContactTracker:
         i, j = np.asarray(i, np.int64), np.asarray(j, np.int64)
         pair = np.minimum(i, j) * n + np.maximum(i, j)
         nn = n * n
-        key, first = np.unique((step - s0) * nn + pair, return_index=True)
+        key = (step - s0) * nn + pair
+        if len(key) > 1 and not np.all(key[1:] > key[:-1]):  # the excluded volume's order is
+            key, first = np.unique(key, return_index=True)  # (step, i, j): already unique
+        else:
+            first = np.arange(len(key))
         theta_k, R_k = np.asarray(theta, np.float64)[first], np.asarray(R, np.float64)[first]
         # the previous step's contacts at offset 0 (sorted, < nn), then these (offsets
         # 1 .. S, sorted by np.unique): all sorted, as `_in_sorted` needs

@@ -25,8 +25,8 @@ from dipsim.far_field.parameters import far_field_parameters
 from dipsim.far_field.plan import FarFieldPlan
 from dipsim.jit import jit
 from dipsim.mechanisms import check_mechanism, far_field_pair_functions
-from dipsim.pair.table import R_MIN, pair_functions
-from dipsim.periodic_box import minimum_image
+from dipsim.pair.table import R_MIN, pair_functions, pair_splines, spline_piece, spline_value
+from dipsim.periodic_box import minimum_image_separation
 
 NEAR_FIELD_SKIN = 0.3  # units a: Verlet shell of the near-field pair list
 
@@ -76,39 +76,42 @@ def far_field_coefficients(mechanism: str) -> np.ndarray:
 
 
 @jit()
-def _closer_than(x, L, ci, cj, r_cut):
-    """(k, dx, r) of the listed pairs k with minimum-image R = x_i - x_j shorter than r_cut."""
+def _near_field_sum(x, L, ci, cj, r_cut, r_min, r_max, pieces, powers, far, u):
+    """u_i += v, u_j -= v over the listed pairs (i, j) with minimum-image R = x_i - x_j shorter
+    than r_cut and not beyond the table's r_max (`pieces` of `pair.table.pair_splines`; beyond
+    r_max the exact functions are the far field, so the correction is zero), in list
+    order; v the pair velocity of (A, B, C) = the table at max(R, r_min) minus the far field
+    far[0] R^-2 + far[1] R^-4. In passes (the pairs closer than r_cut, their spline pieces, the
+    values), so that the long chain of one pair overlaps the others'."""
+    breaks, coef, lookup, cell = pieces
+    rc2 = r_cut * r_cut
     inv_l = 1.0 / L
-    sel = np.empty(ci.shape[0], np.int64)
-    dx = np.empty((ci.shape[0], 3))
-    r = np.empty(ci.shape[0])
+    n = ci.shape[0]
+    sel = np.empty(n, np.int64)
+    dx = np.empty((n, 3))
+    r = np.empty(n)
     count = 0
-    for k in range(ci.shape[0]):
-        r2 = 0.0
-        for d in range(3):
-            v = minimum_image(x[ci[k], d] - x[cj[k], d], L, inv_l)
-            dx[count, d] = v
-            r2 += v * v
-        if r2 < r_cut * r_cut:
-            sel[count] = k
-            r[count] = np.sqrt(r2)
-            count += 1
-    return sel[:count], dx[:count], r[:count]
-
-
-@jit()
-def _scatter(ci, cj, sel, dx, r, exact, far, u):
-    """u_i += v, u_j -= v for each selected pair, v the pair velocity of (A, B, C) = exact[:, p]
-    minus the far field far[0] r^-2 + far[1] r^-4."""
-    for p in range(sel.shape[0]):
-        i, j = ci[sel[p]], cj[sel[p]]
-        r2 = 1.0 / (r[p] * r[p])
-        r4 = r2 * r2
-        a = exact[0, p] - (far[0, 0] * r2 + far[1, 0] * r4)
-        b = exact[1, p] - (far[0, 1] * r2 + far[1, 1] * r4)
-        c = exact[2, p] - (far[0, 2] * r2 + far[1, 2] * r4)
+    for k in range(n):  # every pair is written, the count advances for those inside
+        d0, d1, d2 = minimum_image_separation(x, ci[k], cj[k], L, inv_l)
+        r2 = d0 * d0 + d1 * d1 + d2 * d2
+        dx[count, 0], dx[count, 1], dx[count, 2] = d0, d1, d2
+        r[count] = np.sqrt(r2)
+        sel[count] = k
+        count += (r2 < rc2) & (r[count] <= r_max)
+    piece = np.empty(count, np.int64)
+    offset = np.empty(count)
+    for p in range(count):
+        piece[p], offset[p] = spline_piece(max(r[p], r_min), breaks, lookup, cell)
+    for p in range(count):
+        rr = max(r[p], r_min)
+        inv2 = 1.0 / (r[p] * r[p])
+        inv4 = inv2 * inv2
+        i, ds = piece[p], offset[p]
+        a = spline_value(coef, i, 0, ds, rr, powers[0]) - (far[0, 0] * inv2 + far[1, 0] * inv4)
+        b = spline_value(coef, i, 1, ds, rr, powers[1]) - (far[0, 1] * inv2 + far[1, 1] * inv4)
+        c = spline_value(coef, i, 2, ds, rr, powers[2]) - (far[0, 2] * inv2 + far[1, 2] * inv4)
         v0, v1, v2 = _pair_velocity(dx[p, 0], dx[p, 1], dx[p, 2], r[p], a, b, c)
-        add_pair(u, i, j, v0, v1, v2)
+        add_pair(u, ci[sel[p]], cj[sel[p]], v0, v1, v2)
 
 
 class NearField:
@@ -123,15 +126,16 @@ class NearField:
         self.cutoff = float(cutoff)
         self.verlet = VerletList(self.L, min(self.cutoff + NEAR_FIELD_SKIN, 0.5 * self.L))
         self._far = far_field_coefficients(self.mechanism)
+        self._splines = pair_splines(self.mechanism)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         x = np.ascontiguousarray(x, dtype=np.float64)
         ci, cj = self.verlet.pairs(x, 0.5 * (self.verlet.r_list - self.cutoff))
-        sel, dx, r = _closer_than(x, self.L, ci, cj, self.cutoff)
-        # overlapping pairs (soft or no excluded volume) move as at the table's end, R_MIN
-        exact = np.array(pair_functions(np.maximum(r, R_MIN), mechanism=self.mechanism))
         u = np.zeros_like(x)
-        _scatter(ci, cj, sel, dx, r, exact, self._far, u)
+        # overlapping pairs (soft or no excluded volume) move as at the table's end, R_MIN
+        splines = self._splines
+        _near_field_sum(x, self.L, ci, cj, self.cutoff, R_MIN, splines.r_max, splines.pieces,
+                        splines.powers, self._far, u)  # fmt: skip
         return u
 
 

@@ -115,40 +115,65 @@ def load_table(path=TABLE_PATH) -> dict:
     return table
 
 
+@jit(inline="always")
+def spline_piece(rr, breaks, lookup, cell):
+    """(i, ds) for s = log(rr - 2): the piece i with breaks[i] <= s < breaks[i + 1] (the first
+    below it, the last beyond it) and ds = s - breaks[i]. The search starts at lookup[k], k the
+    uniform cell of width `cell` (no wider than the narrowest piece) that holds s."""
+    s = math.log(rr - 2.0)
+    k = min(max(int((s - breaks[0]) / cell), 0), lookup.size - 1)
+    i = lookup[k]
+    last = breaks.size - 2
+    while i < last and s >= breaks[i + 1]:
+        i += 1
+    return i, s - breaks[i]
+
+
+@jit(inline="always")
+def spline_value(coef, i, c, ds, rr, p):
+    """P(ds) rr^-p, P the piece i of function c (coefficients coef[q, i, c], highest degree
+    first; the powers used, `_POWERS` and `_STRESS_POWERS`, without pow())."""
+    v = coef[0, i, c]
+    for q in range(1, coef.shape[0]):
+        v = v * ds + coef[q, i, c]
+    inv2 = 1.0 / (rr * rr)
+    if p == 2:
+        v *= inv2
+    elif p == 4:
+        v *= inv2 * inv2
+    elif p == 3:
+        v *= inv2 / rr
+    elif p == 6:
+        v *= inv2 * inv2 * inv2
+    elif p != 0:
+        v *= rr ** -float(p)
+    return v
+
+
+# Separations per block of `_evaluate_splines`: the pieces of a block are looked up first,
+# then evaluated, so that the log and the search of one value overlap the others' (one loop
+# doing both: 1.3-1.5x slower).
+_SPLINE_BLOCK = 256
+
+
 @jit(parallel=True)
 def _evaluate_splines(r, breaks, coef, lookup, cell, powers, r_min, out):
-    """out[c, j] = P_c(log(max(r_j, r_min) - 2)) r_j^-powers[c]: piecewise polynomials with
-    coefficients coef[q, interval, c] (highest degree first). The interval comes from a uniform
-    grid of cells (width `cell`, each no wider than the narrowest interval) whose first
-    interval is lookup[cell index]; s beyond the last break uses the last polynomial. Each value
-    is computed alone (numba prange over j), so the thread count does not change it."""
-    degree = coef.shape[0] - 1
-    last = breaks.size - 2
-    for j in numba.prange(r.size):
-        rr = max(r[j], r_min)
-        s = math.log(rr - 2.0)
-        k = min(max(int((s - breaks[0]) / cell), 0), lookup.size - 1)
-        i = lookup[k]
-        while i < last and s >= breaks[i + 1]:
-            i += 1
-        ds = s - breaks[i]
-        inv2 = 1.0 / (rr * rr)
-        for c in range(coef.shape[2]):
-            v = coef[0, i, c]
-            for q in range(1, degree + 1):
-                v = v * ds + coef[q, i, c]
-            p = powers[c]  # the powers used (`_POWERS`, `_STRESS_POWERS`) without pow()
-            if p == 2:
-                v *= inv2
-            elif p == 4:
-                v *= inv2 * inv2
-            elif p == 3:
-                v *= inv2 / rr
-            elif p == 6:
-                v *= inv2 * inv2 * inv2
-            elif p != 0:
-                v *= rr ** -float(p)
-            out[c, j] = v
+    """out[c, j] = P_c(log(max(r_j, r_min) - 2)) r_j^-powers[c] (`spline_piece`,
+    `spline_value`): piecewise polynomials, s beyond the last break on the last polynomial.
+    Each value is computed alone (numba prange over blocks), so the thread count does not
+    change it."""
+    n = r.size
+    for blk in numba.prange((n + _SPLINE_BLOCK - 1) // _SPLINE_BLOCK):
+        lo = blk * _SPLINE_BLOCK
+        hi = min(lo + _SPLINE_BLOCK, n)
+        piece = np.empty(hi - lo, np.int64)
+        offset = np.empty(hi - lo)
+        for j in range(lo, hi):
+            piece[j - lo], offset[j - lo] = spline_piece(max(r[j], r_min), breaks, lookup, cell)
+        for j in range(lo, hi):
+            rr = max(r[j], r_min)
+            for c in range(coef.shape[2]):
+                out[c, j] = spline_value(coef, piece[j - lo], c, offset[j - lo], rr, powers[c])
 
 
 class PiecewiseSplines:
@@ -173,6 +198,16 @@ class PiecewiseSplines:
         lookup = np.clip(np.searchsorted(breaks, edges, side="right") - 1, 0, len(breaks) - 2)
         self._pieces = (breaks, np.ascontiguousarray(c[:, keep, :]), lookup, cell)
 
+    @property
+    def pieces(self) -> tuple:
+        """(breaks, coef, lookup, cell) for `spline_piece` and `spline_value` in numba code."""
+        return self._pieces
+
+    @property
+    def powers(self) -> np.ndarray:
+        """The power p of each function (its spline holds r^p f)."""
+        return self._powers
+
     def evaluate(self, r: np.ndarray) -> np.ndarray:
         """(k, n) values at separations r (1-d; r < r_min clamped, no far-field switch)."""
         r = np.ascontiguousarray(r, dtype=float)
@@ -193,9 +228,13 @@ class PairInterpolant:
         values["dip"] = values["icep"] + values["dep"]
         self._splines = {m: PiecewiseSplines(self.r, values[m], _POWERS[m]) for m in MECHANISMS}
 
+    def splines(self, mechanism: str) -> PiecewiseSplines:
+        """The splines of r^p (A, B, C) of `mechanism` (p: `PiecewiseSplines.powers`)."""
+        return self._splines[mechanism]
+
     def evaluate(self, r: np.ndarray, mechanism: str) -> np.ndarray:
         """(3, n) values at separations r (1-d; r < R_MIN clamped, no far-field switch)."""
-        return self._splines[mechanism].evaluate(r)
+        return self.splines(mechanism).evaluate(r)
 
     def __call__(self, r, mechanism: str) -> np.ndarray:
         """(n, 3) values at table-range separations r (1-d)."""
@@ -205,6 +244,12 @@ class PairInterpolant:
 @functools.cache
 def _interpolant() -> PairInterpolant:
     return PairInterpolant(load_table())
+
+
+def pair_splines(mechanism: str = "dip") -> PiecewiseSplines:
+    """The shipped table's splines of `mechanism` (what `pair_functions` evaluates up to
+    R_MAX), for numba kernels (`PiecewiseSplines.pieces`)."""
+    return _interpolant().splines(check_mechanism(mechanism))
 
 
 def _check_r(r) -> np.ndarray:
