@@ -236,8 +236,9 @@ class ContactTracker:
         pair = np.minimum(i, j) * n + np.maximum(i, j)
         nn = n * n
         key = (step - s0) * nn + pair
-        if len(key) > 1 and not np.all(key[1:] > key[:-1]):  # the excluded volume's order is
-            key, first = np.unique(key, return_index=True)  # (step, i, j): already unique
+        # the excluded volume hands its records over sorted by (step, i, j), already unique
+        if len(key) > 1 and not np.all(key[1:] > key[:-1]):
+            key, first = np.unique(key, return_index=True)
         else:
             first = np.arange(len(key))
         theta_k, R_k = np.asarray(theta, np.float64)[first], np.asarray(R, np.float64)[first]

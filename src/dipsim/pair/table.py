@@ -152,7 +152,7 @@ def spline_value(coef, i, c, ds, rr, p):
 
 # Separations per block of `_evaluate_splines`: the pieces of a block are looked up first,
 # then evaluated, so that the log and the search of one value overlap the others' (one loop
-# doing both: 1.3-1.5x slower).
+# doing both: 1.1-1.3x slower on 10^4 separations, measured on a loaded machine).
 _SPLINE_BLOCK = 256
 
 
